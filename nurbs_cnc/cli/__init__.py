@@ -1,0 +1,1 @@
+"""The ``nurbs-cnc`` command line."""

@@ -1,0 +1,1 @@
+"""One module per ``nurbs-cnc`` subcommand; each defines ``register(subparsers)``."""

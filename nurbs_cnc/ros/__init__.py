@@ -1,0 +1,1 @@
+"""Thin rclpy nodes over the core. Start rclpy only through :mod:`nurbs_cnc.ros.environment`."""

@@ -1,0 +1,134 @@
+"""DDS confinement: the one place that prepares the environment of every ROS process we start.
+
+Fast DDS multicasts discovery on every interface by default. Every entry point and test that
+starts rclpy goes through :func:`configure` (or :func:`init`), which
+
+* points ``FASTRTPS_DEFAULT_PROFILES_FILE`` at ``config/fastdds_localhost.xml`` (builtin
+  transports off, shared memory + UDPv4 on 127.0.0.1, unicast discovery on 127.0.0.1), unless the
+  user already set a profile of their own;
+* removes the ROS discovery overrides that would widen it again. ``ROS_AUTOMATIC_DISCOVERY_RANGE=
+  LOCALHOST`` (and the deprecated ``ROS_LOCALHOST_ONLY=1``) make rmw_fastrtps add sockets on
+  0.0.0.0 and on the external interface on top of the profile; ``ROS_STATIC_PEERS`` and
+  ``ROS_DISCOVERY_SERVER`` name other hosts;
+* forces ``RMW_IMPLEMENTATION=rmw_fastrtps_cpp`` (the profile is Fast DDS XML);
+* sets ``ROS_DOMAIN_ID``: the user's value if given, a per-run domain claimed with
+  :func:`claim_domain_id` for launchers and tests, else the project default
+  :data:`DEFAULT_DOMAIN_ID` so separately started executables still meet.
+
+This module imports no rclpy; :func:`init` imports it only after the environment is set.
+"""
+from __future__ import annotations
+
+import fcntl
+import os
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import MutableMapping
+
+PROFILE_VARIABLE = "FASTRTPS_DEFAULT_PROFILES_FILE"
+PROFILE_NAME = "fastdds_localhost.xml"
+#: Domain used by an executable started on its own with no ROS_DOMAIN_ID set.
+DEFAULT_DOMAIN_ID = 42
+#: Per-run domains are claimed from this range (Fast DDS ports stay below 65535 up to 232).
+RUN_DOMAIN_RANGE = range(100, 200)
+#: Set by us in children, so that a profile we chose is not mistaken for the user's own.
+_OWNED_MARK = "NURBS_CNC_DDS_PROFILE_OWNED"
+_WIDENING_VARIABLES = (
+    "ROS_AUTOMATIC_DISCOVERY_RANGE",
+    "ROS_LOCALHOST_ONLY",
+    "ROS_STATIC_PEERS",
+    "ROS_DISCOVERY_SERVER",
+    "ROS_SUPER_CLIENT",
+)
+
+
+def profile_path() -> Path:
+    """Path of the shipped loopback-only profile (source tree, install prefix or ament share)."""
+    here = Path(__file__).resolve()
+    candidates = [
+        here.parents[2] / "config" / PROFILE_NAME,  # source checkout / editable install
+        Path(sys.prefix) / "share" / "nurbs_cnc" / "config" / PROFILE_NAME,
+    ]
+    try:  # a colcon install on a stock ROS system
+        from ament_index_python.packages import get_package_share_directory
+
+        candidates.append(Path(get_package_share_directory("nurbs_cnc")) / "config" / PROFILE_NAME)
+    except Exception:  # noqa: BLE001 - ament index absent or package not registered
+        pass
+    for candidate in candidates:
+        if candidate.is_file():
+            return candidate
+    raise FileNotFoundError(
+        f"the loopback-only Fast DDS profile {PROFILE_NAME} is missing; looked in: "
+        + ", ".join(str(c) for c in candidates)
+    )
+
+
+@dataclass
+class DomainClaim:
+    """An exclusive claim on a ROS_DOMAIN_ID, held by an flock until :meth:`release` or exit."""
+
+    domain_id: int
+    _fd: int | None = None
+
+    def release(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+
+def claim_domain_id(candidates: range = RUN_DOMAIN_RANGE) -> DomainClaim:
+    """Claim a domain id no other run on this machine holds (lock files in the temp dir)."""
+    lock_dir = Path(tempfile.gettempdir()) / "nurbs_cnc-domains"
+    lock_dir.mkdir(exist_ok=True)
+    start = os.getpid() % len(candidates)  # spread concurrent claimers over the range
+    for offset in range(len(candidates)):
+        domain_id = candidates[(start + offset) % len(candidates)]
+        fd = os.open(lock_dir / f"{domain_id}.lock", os.O_CREAT | os.O_RDWR, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            continue
+        return DomainClaim(domain_id, fd)
+    raise RuntimeError(
+        f"every ROS domain id in [{candidates.start}, {candidates.stop}) is held by another run"
+    )
+
+
+def configure(
+    env: MutableMapping[str, str] | None = None, domain_id: int | None = None
+) -> MutableMapping[str, str]:
+    """Make ``env`` (default: ``os.environ``) confine DDS to this machine; returns ``env``.
+
+    ``domain_id`` overrides ROS_DOMAIN_ID (launchers pass their claimed id to children).
+    """
+    env = os.environ if env is None else env
+    user_profile = env.get(PROFILE_VARIABLE) and not env.get(_OWNED_MARK)
+    if not user_profile:
+        env[PROFILE_VARIABLE] = str(profile_path())
+        env[_OWNED_MARK] = "1"
+        for name in _WIDENING_VARIABLES:
+            env.pop(name, None)
+    env["RMW_IMPLEMENTATION"] = "rmw_fastrtps_cpp"
+    if domain_id is not None:
+        env["ROS_DOMAIN_ID"] = str(int(domain_id))
+    elif not env.get("ROS_DOMAIN_ID"):
+        env["ROS_DOMAIN_ID"] = str(DEFAULT_DOMAIN_ID)
+    return env
+
+
+def child_environment(domain_id: int | None = None) -> dict[str, str]:
+    """A copy of this process's environment, configured, for a ROS child process."""
+    return dict(configure(dict(os.environ), domain_id=domain_id))
+
+
+def init(args: list[str] | None = None, *, domain_id: int | None = None, context=None):
+    """:func:`configure` then ``rclpy.init``; the only way project code starts rclpy."""
+    configure(domain_id=domain_id)
+    import rclpy
+
+    rclpy.init(args=args, context=context)
+    return rclpy

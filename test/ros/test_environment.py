@@ -1,0 +1,82 @@
+"""The DDS confinement helper and the shipped profile (no ROS process started here)."""
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import pytest
+
+from nurbs_cnc.ros import environment
+
+NS = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+
+
+def _profile():
+    return ET.parse(environment.profile_path()).getroot()
+
+
+def test_profile_turns_builtin_transports_off_and_whitelists_loopback():
+    root = _profile()
+    participant = root.find(".//f:participant[@is_default_profile='true']", NS)
+    assert participant is not None, "the profile must be the default participant profile"
+    assert participant.findtext(".//f:useBuiltinTransports", namespaces=NS).strip() == "false"
+    kinds = {d.findtext("f:transport_id", namespaces=NS): d.findtext("f:type", namespaces=NS)
+             for d in root.findall(".//f:transport_descriptor", NS)}
+    used = [t.text for t in participant.findall(".//f:userTransports/f:transport_id", NS)]
+    assert sorted(kinds[t] for t in used) == ["SHM", "UDPv4"]
+    for descriptor in root.findall(".//f:transport_descriptor", NS):
+        if descriptor.findtext("f:type", namespaces=NS) == "UDPv4":
+            whitelist = [a.text for a in descriptor.findall(".//f:interfaceWhiteList/f:address", NS)]
+            assert whitelist == ["127.0.0.1"]
+            assert int(descriptor.findtext("f:maxInitialPeersRange", namespaces=NS)) >= 16
+
+
+@pytest.mark.parametrize("section", ["metatrafficUnicastLocatorList", "initialPeersList"])
+def test_discovery_is_unicast_on_loopback(section):
+    builtin = _profile().find(".//f:participant/f:rtps/f:builtin", NS)
+    addresses = [a.text for a in builtin.findall(f"f:{section}//f:address", NS)]
+    assert addresses == ["127.0.0.1"]
+    assert builtin.find("f:metatrafficMulticastLocatorList", NS) is None
+
+
+def test_configure_sets_profile_domain_and_drops_widening_variables():
+    env = {
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+        "ROS_LOCALHOST_ONLY": "1",
+        "ROS_STATIC_PEERS": "192.0.2.10",
+        "ROS_DISCOVERY_SERVER": "192.0.2.10:11811",
+        "RMW_IMPLEMENTATION": "rmw_cyclonedds_cpp",
+    }
+    environment.configure(env)
+    assert env[environment.PROFILE_VARIABLE] == str(environment.profile_path())
+    assert env["RMW_IMPLEMENTATION"] == "rmw_fastrtps_cpp"
+    assert env["ROS_DOMAIN_ID"] == str(environment.DEFAULT_DOMAIN_ID)
+    for name in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOCALHOST_ONLY", "ROS_STATIC_PEERS",
+                 "ROS_DISCOVERY_SERVER"):
+        assert name not in env
+
+
+def test_configure_keeps_a_user_profile_and_domain():
+    env = {environment.PROFILE_VARIABLE: "/etc/my_lan_profile.xml", "ROS_DOMAIN_ID": "7",
+           "ROS_STATIC_PEERS": "192.0.2.10"}
+    environment.configure(env)
+    assert env[environment.PROFILE_VARIABLE] == "/etc/my_lan_profile.xml"
+    assert env["ROS_DOMAIN_ID"] == "7"
+    assert env["ROS_STATIC_PEERS"] == "192.0.2.10"
+
+
+def test_configure_in_a_child_of_ours_rewrites_our_profile():
+    parent = environment.configure({}, domain_id=150)
+    child = environment.configure(dict(parent, ROS_LOCALHOST_ONLY="1"))
+    assert child[environment.PROFILE_VARIABLE] == parent[environment.PROFILE_VARIABLE]
+    assert "ROS_LOCALHOST_ONLY" not in child
+    assert child["ROS_DOMAIN_ID"] == "150"
+
+
+def test_domain_claims_are_exclusive():
+    claims = [environment.claim_domain_id(range(190, 193)) for _ in range(2)]
+    try:
+        ids = {c.domain_id for c in claims}
+        assert len(ids) == 2
+    finally:
+        for c in claims:
+            c.release()
