@@ -21,11 +21,12 @@ from __future__ import annotations
 
 import fcntl
 import os
-import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import MutableMapping
+
+from nurbs_cnc.resources import config_path
 
 PROFILE_VARIABLE = "FASTRTPS_DEFAULT_PROFILES_FILE"
 PROFILE_NAME = "fastdds_localhost.xml"
@@ -45,25 +46,11 @@ _WIDENING_VARIABLES = (
 
 
 def profile_path() -> Path:
-    """Path of the shipped loopback-only profile (source tree, install prefix or ament share)."""
-    here = Path(__file__).resolve()
-    candidates = [
-        here.parents[2] / "config" / PROFILE_NAME,  # source checkout / editable install
-        Path(sys.prefix) / "share" / "nurbs_cnc" / "config" / PROFILE_NAME,
-    ]
-    try:  # a colcon install on a stock ROS system
-        from ament_index_python.packages import get_package_share_directory
-
-        candidates.append(Path(get_package_share_directory("nurbs_cnc")) / "config" / PROFILE_NAME)
-    except Exception:  # noqa: BLE001 - ament index absent or package not registered
-        pass
-    for candidate in candidates:
-        if candidate.is_file():
-            return candidate
-    raise FileNotFoundError(
-        f"the loopback-only Fast DDS profile {PROFILE_NAME} is missing; looked in: "
-        + ", ".join(str(c) for c in candidates)
-    )
+    """Path of the shipped loopback-only profile."""
+    path = config_path(PROFILE_NAME)
+    if not path.is_file():
+        raise FileNotFoundError(f"the loopback-only Fast DDS profile is missing: {path}")
+    return path
 
 
 @dataclass

@@ -1,0 +1,137 @@
+"""Machine descriptions: ``config/machines/NAME.yaml`` -> :class:`Machine`.
+
+A machine file holds the kinematic type, the axes (unit, stroke, velocity / acceleration / jerk
+limits; Tables 4.2, 4.4), the kinematic offsets (Eq. 4.27-4.42), the drive plant (Tables 4.3,
+4.5, 5.1) and the default controller. The plant and controller sections are kept as plain
+mappings here; :mod:`nurbs_cnc.core.control` interprets them.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+from nurbs_cnc.core.errors import InputError
+from nurbs_cnc.resources import config_path
+
+KINEMATIC_TYPES = ("xy_table", "table_tilting_ac")
+AXIS_ORDER = {"xy_table": ("x", "y"), "table_tilting_ac": ("x", "y", "z", "a", "c")}
+
+
+@dataclass(frozen=True)
+class AxisSpec:
+    """One drive: ``unit`` is 'mm' or 'rad'; ``stroke`` is (low, high) or None (unlimited)."""
+
+    name: str
+    unit: str
+    stroke: tuple[float, float] | None
+    velocity: float
+    acceleration: float
+    jerk: float
+
+
+@dataclass(frozen=True)
+class Machine:
+    name: str
+    kinematics: str
+    sample_time: float
+    axes: tuple[AxisSpec, ...]
+    offsets: Mapping[str, tuple[float, float, float]] = field(default_factory=dict)
+    plant: Mapping[str, Any] = field(default_factory=dict)
+    controller: Mapping[str, Any] = field(default_factory=dict)
+    description: str = ""
+    source: str = ""
+
+    @property
+    def axis_names(self) -> tuple[str, ...]:
+        return tuple(a.name for a in self.axes)
+
+    def axis(self, name: str) -> AxisSpec:
+        for a in self.axes:
+            if a.name == name:
+                return a
+        raise InputError(f"machine {self.name!r} has no axis {name!r}; axes: {self.axis_names}")
+
+    def limits(self, kind: str) -> tuple[float, ...]:
+        """Per-axis limit vector in axis order; ``kind`` in velocity / acceleration / jerk."""
+        if kind not in ("velocity", "acceleration", "jerk"):
+            raise InputError(f"limit kind must be velocity, acceleration or jerk, not {kind!r}")
+        return tuple(getattr(a, kind) for a in self.axes)
+
+
+def available_machines() -> list[str]:
+    return sorted(p.stem for p in config_path("machines").glob("*.yaml"))
+
+
+def _positive(value, where: str) -> float:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{where} must be a number, got {value!r}") from None
+    if not math.isfinite(number) or number <= 0.0:
+        raise InputError(f"{where} must be finite and > 0, got {value!r}")
+    return number
+
+
+def _axis(name: str, raw: Mapping[str, Any], where: str) -> AxisSpec:
+    unit = raw.get("unit")
+    if unit not in ("mm", "rad"):
+        raise InputError(f"{where}.unit must be 'mm' or 'rad', got {unit!r}")
+    stroke = raw.get("stroke")
+    if stroke is not None:
+        if len(stroke) != 2 or not all(math.isfinite(float(s)) for s in stroke) or stroke[0] >= stroke[1]:
+            raise InputError(f"{where}.stroke must be [low, high] with low < high, got {stroke!r}")
+        stroke = (float(stroke[0]), float(stroke[1]))
+    return AxisSpec(
+        name=name,
+        unit=unit,
+        stroke=stroke,
+        velocity=_positive(raw.get("velocity"), f"{where}.velocity"),
+        acceleration=_positive(raw.get("acceleration"), f"{where}.acceleration"),
+        jerk=_positive(raw.get("jerk"), f"{where}.jerk"),
+    )
+
+
+def machine_from_mapping(raw: Mapping[str, Any], source: str = "<mapping>") -> Machine:
+    """Validate a parsed machine file; errors name the file and the key."""
+    kinematics = raw.get("kinematics")
+    if kinematics not in KINEMATIC_TYPES:
+        raise InputError(f"{source}: kinematics must be one of {KINEMATIC_TYPES}, got {kinematics!r}")
+    raw_axes = raw.get("axes") or {}
+    expected = AXIS_ORDER[kinematics]
+    if tuple(raw_axes) != expected:
+        raise InputError(f"{source}: a {kinematics} machine has axes {expected} in that order, got {tuple(raw_axes)}")
+    axes = tuple(_axis(n, raw_axes[n], f"{source}: axes.{n}") for n in expected)
+    offsets = {}
+    for key, vec in (raw.get("offsets") or {}).items():
+        if len(vec) != 3 or not all(math.isfinite(float(v)) for v in vec):
+            raise InputError(f"{source}: offsets.{key} must be three finite numbers [mm], got {vec!r}")
+        offsets[key] = tuple(float(v) for v in vec)
+    return Machine(
+        name=str(raw.get("name") or Path(source).stem),
+        kinematics=kinematics,
+        sample_time=_positive(raw.get("sample_time_s", 0.001), f"{source}: sample_time_s"),
+        axes=axes,
+        offsets=offsets,
+        plant=dict(raw.get("plant") or {}),
+        controller=dict(raw.get("controller") or {}),
+        description=str(raw.get("description", "")),
+        source=source,
+    )
+
+
+def load_machine(name_or_path: str | Path) -> Machine:
+    """Load a machine by name (``config/machines/NAME.yaml``) or by path to a YAML file."""
+    path = Path(name_or_path)
+    if not path.suffix:
+        path = config_path("machines", f"{name_or_path}.yaml")
+    if not path.is_file():
+        raise InputError(f"unknown machine {str(name_or_path)!r}; available: {', '.join(available_machines())}")
+    with open(path, encoding="utf-8") as stream:
+        raw = yaml.safe_load(stream)
+    if not isinstance(raw, Mapping):
+        raise InputError(f"{path}: a machine file must be a YAML mapping")
+    return machine_from_mapping(raw, source=str(path))
