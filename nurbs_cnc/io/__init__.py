@@ -1,0 +1,1 @@
+"""File and message formats (pure: no rclpy): CL files, the toolpath and feed-profile documents."""

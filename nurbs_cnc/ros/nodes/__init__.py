@@ -1,0 +1,1 @@
+"""One module per ROS executable; each defines ``main(args=None)``."""
