@@ -19,6 +19,8 @@ from nurbs_cnc.resources import config_path
 
 KINEMATIC_TYPES = ("xy_table", "table_tilting_ac")
 AXIS_ORDER = {"xy_table": ("x", "y"), "table_tilting_ac": ("x", "y", "z", "a", "c")}
+# Kinematic offsets a machine type takes [mm] (see nurbs_cnc.core.kinematics); missing ones are zero.
+OFFSET_KEYS = {"xy_table": (), "table_tilting_ac": ("L_Ty_a", "L_a_c", "L_c_w", "L_Tz_t")}
 
 
 @dataclass(frozen=True)
@@ -54,6 +56,12 @@ class Machine:
             if a.name == name:
                 return a
         raise InputError(f"machine {self.name!r} has no axis {name!r}; axes: {self.axis_names}")
+
+    def offset(self, key: str) -> tuple[float, float, float]:
+        """A kinematic offset [mm]; (0, 0, 0) when the file leaves it out."""
+        if key not in OFFSET_KEYS[self.kinematics]:
+            raise InputError(f"a {self.kinematics} machine has no offset {key!r}; offsets: {OFFSET_KEYS[self.kinematics]}")
+        return tuple(self.offsets.get(key, (0.0, 0.0, 0.0)))
 
     def limits(self, kind: str) -> tuple[float, ...]:
         """Per-axis limit vector in axis order; ``kind`` in velocity / acceleration / jerk."""
@@ -107,6 +115,9 @@ def machine_from_mapping(raw: Mapping[str, Any], source: str = "<mapping>") -> M
     axes = tuple(_axis(n, raw_axes[n], f"{source}: axes.{n}") for n in expected)
     offsets = {}
     for key, vec in (raw.get("offsets") or {}).items():
+        if key not in OFFSET_KEYS[kinematics]:
+            raise InputError(f"{source}: unknown offset {key!r}; a {kinematics} machine takes "
+                             f"{OFFSET_KEYS[kinematics] or 'no offsets'}")
         if len(vec) != 3 or not all(math.isfinite(float(v)) for v in vec):
             raise InputError(f"{source}: offsets.{key} must be three finite numbers [mm], got {vec!r}")
         offsets[key] = tuple(float(v) for v in vec)
