@@ -10,7 +10,10 @@ starts rclpy goes through :func:`configure` (or :func:`init`), which
   LOCALHOST`` (and the deprecated ``ROS_LOCALHOST_ONLY=1``) make rmw_fastrtps add sockets on
   0.0.0.0 and on the external interface on top of the profile; ``ROS_STATIC_PEERS`` and
   ``ROS_DISCOVERY_SERVER`` name other hosts;
-* forces ``RMW_IMPLEMENTATION=rmw_fastrtps_cpp`` (the profile is Fast DDS XML);
+* forces ``RMW_IMPLEMENTATION=rmw_fastrtps_cpp`` (the profile is Fast DDS XML) and, unless the
+  user chose otherwise, ``RMW_FASTRTPS_PUBLICATION_MODE=SYNCHRONOUS``: the lockstep exchange is
+  latency bound, and the asynchronous mode's flow-controller thread halved the steps/s of a
+  plant + 5 servo graph across processes in a trial here;
 * sets ``ROS_DOMAIN_ID``: the user's value if given, a per-run domain claimed with
   :func:`claim_domain_id` for launchers and tests, else the project default
   :data:`DEFAULT_DOMAIN_ID` so separately started executables still meet.
@@ -100,6 +103,7 @@ def configure(
         for name in _WIDENING_VARIABLES:
             env.pop(name, None)
     env["RMW_IMPLEMENTATION"] = "rmw_fastrtps_cpp"
+    env.setdefault("RMW_FASTRTPS_PUBLICATION_MODE", "SYNCHRONOUS")
     if domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(int(domain_id))
     elif not env.get("ROS_DOMAIN_ID"):

@@ -49,6 +49,7 @@ def test_configure_sets_profile_domain_and_drops_widening_variables():
     environment.configure(env)
     assert env[environment.PROFILE_VARIABLE] == str(environment.profile_path())
     assert env["RMW_IMPLEMENTATION"] == "rmw_fastrtps_cpp"
+    assert env["RMW_FASTRTPS_PUBLICATION_MODE"] == "SYNCHRONOUS"
     assert env["ROS_DOMAIN_ID"] == str(environment.DEFAULT_DOMAIN_ID)
     for name in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOCALHOST_ONLY", "ROS_STATIC_PEERS",
                  "ROS_DISCOVERY_SERVER"):
