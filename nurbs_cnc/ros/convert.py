@@ -1,0 +1,67 @@
+"""Arrays <-> standard messages, in one place so every node (and the offline pipeline, which runs
+the same conversions) maps them identically.
+
+Conventions of the interface contract:
+* a tool pose is a ``geometry_msgs/Pose`` whose position is the tool tip [mm] and whose
+  orientation's z-axis is the unit tool axis (the minimal rotation taking z to the axis);
+* a sample time t_k = k * Ts is carried in ``header.stamp``; :func:`step_index` inverts it.
+"""
+from __future__ import annotations
+
+import math
+
+from builtin_interfaces.msg import Time
+
+NANOSECONDS = 1_000_000_000
+
+
+def stamp(t_ns: int) -> Time:
+    """``builtin_interfaces/Time`` for a time in integer nanoseconds."""
+    return Time(sec=t_ns // NANOSECONDS, nanosec=t_ns % NANOSECONDS)
+
+
+def stamp_ns(time_msg) -> int:
+    return time_msg.sec * NANOSECONDS + time_msg.nanosec
+
+
+def sample_time_ns(k: int, sample_time_ns: int) -> int:
+    return k * sample_time_ns
+
+
+def step_index(time_msg, sample_time_ns: int) -> int:
+    """The sample index k of a stamp t_k = k Ts (exact: stamps are integer nanoseconds)."""
+    t = stamp_ns(time_msg)
+    k, rest = divmod(t, sample_time_ns)
+    if rest:
+        raise ValueError(f"stamp {t} ns is not a multiple of the sample time {sample_time_ns} ns")
+    return k
+
+
+def quaternion_from_axis(ax: float, ay: float, az: float) -> tuple[float, float, float, float]:
+    """(x, y, z, w) of the minimal rotation taking +z to the unit vector (ax, ay, az)."""
+    horizontal = ax * ax + ay * ay
+    # q ~ (z x a, 1 + z.a); near a = -z, 1 + az cancels: use (1 + az) = (ax^2 + ay^2) / (1 - az)
+    w = 1.0 + az if az >= 0.0 else horizontal / (1.0 - az)
+    if horizontal == 0.0 and w == 0.0:  # exactly -z: a half turn about x
+        return (1.0, 0.0, 0.0, 0.0)
+    norm = math.sqrt(horizontal + w * w)
+    return (-ay / norm, ax / norm, 0.0, w / norm)
+
+
+def axis_from_quaternion(x: float, y: float, z: float, w: float) -> tuple[float, float, float]:
+    """The z-axis of the rotation (x, y, z, w): third column of its matrix."""
+    return (2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y))
+
+
+def set_pose(pose, position, axis) -> None:
+    """Fill a ``geometry_msgs/Pose`` from a tool-tip position and a unit tool axis."""
+    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in position)
+    q = quaternion_from_axis(float(axis[0]), float(axis[1]), float(axis[2]))
+    o = pose.orientation
+    o.x, o.y, o.z, o.w = q
+
+
+def pose_arrays(pose) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """(position, unit tool axis) of a ``geometry_msgs/Pose``."""
+    p, o = pose.position, pose.orientation
+    return (p.x, p.y, p.z), axis_from_quaternion(o.x, o.y, o.z, o.w)

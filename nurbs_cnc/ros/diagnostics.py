@@ -1,0 +1,33 @@
+"""``/diagnostics`` publishing: one DiagnosticStatus per event, named ``<node>: <topic>``."""
+from __future__ import annotations
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+from nurbs_cnc.ros.qos import DIAGNOSTICS
+
+OK, WARN, ERROR, STALE = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR,
+                          DiagnosticStatus.STALE)
+
+
+class Diagnostics:
+    """Publishes to the global ``/diagnostics`` (where rqt_robot_monitor and Foxglove look)."""
+
+    def __init__(self, node, hardware_id: str = "nurbs_cnc"):
+        self._node = node
+        self._hardware_id = hardware_id
+        self._publisher = node.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS)
+
+    def publish(self, level: int, name: str, message: str, stamp=None, **values) -> None:
+        status = DiagnosticStatus(
+            level=level,
+            name=f"{self._node.get_name()}: {name}",
+            message=message,
+            hardware_id=self._hardware_id,
+            values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()],
+        )
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = stamp if stamp is not None else self._node.get_clock().now().to_msg()
+        self._publisher.publish(array)
+        log = {OK: self._node.get_logger().info, WARN: self._node.get_logger().warning}.get(
+            level, self._node.get_logger().error)
+        log(f"{name}: {message}")

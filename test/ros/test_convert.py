@@ -1,0 +1,52 @@
+"""Array <-> message conventions of the interface contract (no ROS process needed)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Pose
+
+from nurbs_cnc.ros import convert
+
+
+def _random_axes(n, seed=1):
+    v = np.random.default_rng(seed).normal(size=(n, 3))
+    return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+
+def test_pose_round_trip_keeps_position_and_tool_axis():
+    rng = np.random.default_rng(2)
+    axes = np.vstack([_random_axes(500), [[0, 0, 1], [0, 0, -1], [1, 0, 0], [0, -1e-9, -1]]])
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    for axis in axes:
+        position = rng.uniform(-500, 500, 3)
+        pose = Pose()
+        convert.set_pose(pose, position, axis)
+        q = np.array([pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w])
+        assert abs(np.linalg.norm(q) - 1.0) < 1e-15
+        p_back, a_back = convert.pose_arrays(pose)
+        np.testing.assert_array_equal(p_back, position)
+        np.testing.assert_allclose(a_back, axis, atol=2e-15)
+
+
+def test_quaternion_is_the_rotation_matrix_whose_z_column_is_the_axis():
+    from scipy.spatial.transform import Rotation
+
+    for axis in _random_axes(50, seed=3):
+        q = convert.quaternion_from_axis(*axis)
+        matrix = Rotation.from_quat(q).as_matrix()
+        np.testing.assert_allclose(matrix[:, 2], axis, atol=1e-14)
+        # minimal rotation: the rotation axis is horizontal (no twist about the tool axis)
+        rotvec = Rotation.from_quat(q).as_rotvec()
+        assert abs(rotvec[2]) < 1e-14
+
+
+@pytest.mark.parametrize("k", [0, 1, 999, 1000, 123456789])
+def test_step_index_inverts_sample_stamps(k):
+    ts = 1_000_000
+    assert convert.step_index(convert.stamp(convert.sample_time_ns(k, ts)), ts) == k
+
+
+def test_step_index_rejects_stamps_between_samples():
+    with pytest.raises(ValueError, match="not a multiple"):
+        convert.step_index(Time(sec=0, nanosec=1_500_000), 1_000_000)
