@@ -22,10 +22,17 @@ offsets:
 plant:
   dac_limit_V: 10.0
   encoder_resolution: {x: 0.001, y: 0.001, z: 0.001, a: 1.0e-6, c: 1.0e-6}
+  coulomb_friction_V: 0.0          # the simulation of Sec. 4.7 uses T_d = 0
   axes:
     x: {m: 0.00162, c: 0.00681}
     y: {m: 0.00174, c: 0.00863}
     z: {m: 0.00296, c: 0.01518}
     a: {m: 0.00682, c: 0.01964}
     c: {m: 0.00054, c: 0.00368}
-controller: {type: loop_shaping, bandwidth_hz: 15.0, phase_margin_deg: 60.0}
+# Sec. 4.7: five independent loop-shaping controllers at a 15 Hz closed-loop bandwidth.
+# Parameters: nurbs_cnc/core/control/factory.py.
+controller:
+  type: loop_shaping
+  loop_shaping: {bandwidth_hz: 15.0, phase_margin_deg: 60.0}
+  lead_lag: {bandwidth_hz: 15.0, phase_margin_deg: 60.0}
+  pole_placement: {bandwidth_hz: 15.0, damping: 0.9}

@@ -8,12 +8,38 @@ sample_time_s: 0.001
 axes:
   x: {unit: mm, stroke: [0.0, 640.0], velocity: 500.0, acceleration: 5000.0, jerk: 1.0e5}
   y: {unit: mm, stroke: [0.0, 400.0], velocity: 500.0, acceleration: 5000.0, jerk: 1.0e5}
-# Table 5.1 (equivalent inertia and damping at the motor). The conversion to the normalized plant
-# (Ka Kt, screw lead) is the control issue's to settle; see nurbs_cnc/core/control.
+# Table 5.1 (equivalent inertia and damping at the motor). The thesis gives neither Ka Kt nor the
+# screw lead; only their product with the encoder gain matters (m = J/(Ka Kt Ke), c = B/(Ka Kt Ke)).
+# Ka_Kt_Ke [N m mm/(V rad)] is backed out from Table 5.2: the value for which the published loop-
+# shaping gains (Kp, Ki, alpha = 4, Euler Eq. 5.18) cross over exactly at w_c = 20 / 15 rad/s on the
+# discrete loop (design.drive_gain_from_loop_shaping; checked in test/core/control/test_factory.py).
+# E.g. a 10 mm screw lead (Ke = 1.59 mm/rad) would mean Ka Kt = 0.65 / 0.39 N m/V.
 plant:
   dac_limit_V: 10.0
   encoder_resolution: {x: 0.001, y: 0.001}
+  coulomb_friction_V: 0.0          # not identified in the thesis (Table 5.4 bounds the observer only)
   axes:
-    x: {J_kgm2: 0.030, B_Nms_per_rad: 0.0253}
-    y: {J_kgm2: 0.022, B_Nms_per_rad: 0.0237}
-controller: {type: loop_shaping, crossover_rad_s: {x: 20.0, y: 15.0}, phase_margin_deg: 60.0}
+    x: {J_kgm2: 0.030, B_Nms_per_rad: 0.0253, Ka_Kt_Ke: 1.035346}
+    y: {J_kgm2: 0.022, B_Nms_per_rad: 0.0237, Ka_Kt_Ke: 0.626529}
+# Controllers of the Ch. 5 comparison with the parameters of Tables 5.2-5.4. Feedforward of the
+# identified plant was used with them (Sec. 5.4). Parameters: nurbs_cnc/core/control/factory.py.
+controller:
+  type: loop_shaping
+  loop_shaping:                    # Table 5.2 (kc is the table's K_p)
+    kc: {x: 2.883, y: 1.969}
+    ki: {x: 2.0, y: 1.5}
+    alpha: 4.0
+    crossover_rad_s: {x: 20.0, y: 15.0}
+    discretization: euler          # Eq. 5.18 as implemented in the thesis
+    feedforward: velocity_acceleration
+  lead_lag: {crossover_rad_s: {x: 20.0, y: 15.0}, phase_margin_deg: 60.0, feedforward: velocity_acceleration}
+  pole_placement:                  # Table 5.3
+    natural_frequency_rad_s: {x: 50.0, y: 40.0}
+    damping: 0.9
+    feedforward: velocity_acceleration
+  sliding_mode:                    # Table 5.4; Eq. 5.39 carries its own model feedforward
+    lambda: {x: 15.0, y: 13.0}
+    rho: {x: 0.003, y: 0.004}
+    ks: {x: 1.0, y: 0.8}
+    d_min: {x: -8.0, y: -3.52}
+    d_max: {x: 8.0, y: 3.52}

@@ -10,7 +10,13 @@ axes:
 plant:
   dac_limit_V: 10.0
   encoder_resolution: {x: 0.001, y: 0.001}
+  coulomb_friction_V: 0.0
   axes:
     x: {Ka_A_per_V: 0.28568, Kt_N_per_A: 99.5447, Ke_mm_per_m: 1000.0, mass_kg: 5.447,  damping_Ns_per_m: 18.0928}
     y: {Ka_A_per_V: 0.2802,  Kt_N_per_A: 135.1173, Ke_mm_per_m: 1000.0, mass_kg: 31.482, damping_Ns_per_m: 124.9376}
-controller: {type: loop_shaping, bandwidth_hz: 10.0, phase_margin_deg: 60.0}
+# Sec. 4.7: loop shaping at a 10 Hz closed-loop bandwidth. Parameters: nurbs_cnc/core/control/factory.py.
+controller:
+  type: loop_shaping
+  loop_shaping: {bandwidth_hz: 10.0, phase_margin_deg: 60.0}
+  lead_lag: {bandwidth_hz: 10.0, phase_margin_deg: 60.0}
+  pole_placement: {bandwidth_hz: 10.0, damping: 0.9}
