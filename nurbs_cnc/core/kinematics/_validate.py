@@ -17,7 +17,7 @@ def _first_nonfinite(values: np.ndarray, name: str) -> None:
     if bad.any():
         index = np.argwhere(bad)[0]
         where = "".join(f"[{i}]" for i in index)
-        raise InputError(f"{name}{where} is {values[tuple(index)]!r}; all entries must be finite numbers")
+        raise InputError(f"{name}{where} is {float(values[tuple(index)])}; all entries must be finite numbers")
 
 
 def as_samples(values, name: str, width: int) -> np.ndarray:

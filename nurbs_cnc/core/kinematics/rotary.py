@@ -92,11 +92,12 @@ def _no_branch_fits(a_pos, candidates, stroke) -> LimitError:
 
 
 def solve_rotary(O: np.ndarray, *, branch: str = "auto", path: bool = True, previous_ac=None,
-                 a_stroke=None, singular_tol: float = 1e-9) -> RotarySolution:
+                 a_stroke=None, enforce_stroke: bool = True, singular_tol: float = 1e-9) -> RotarySolution:
     """Rotary positions for unit orientations O (N, 3) in the workpiece frame (Eq. 4.33).
 
     ``previous_ac``: (A, C) before the first sample or None; ``a_stroke``: (low, high) [rad] or None.
-    Raises LimitError if ``branch='auto'`` finds no branch inside the A stroke.
+    Raises LimitError if ``branch='auto'`` finds no branch inside the A stroke and ``enforce_stroke``;
+    otherwise that case falls back to the preferred branch (positive, or nearest ``previous_ac``).
     """
     n = O.shape[0]
     rho = np.hypot(O[:, 0], O[:, 1])
@@ -118,11 +119,11 @@ def solve_rotary(O: np.ndarray, *, branch: str = "auto", path: bool = True, prev
     elif not path:
         pos_ok = _inside(a_pos, a_stroke)
         neg_ok = _inside(-a_pos, a_stroke)
-        if not (pos_ok | neg_ok).all():
+        if enforce_stroke and not (pos_ok | neg_ok).all():
             k = int(np.argmax(~(pos_ok | neg_ok)))
             raise LimitError(f"axis 'a' leaves its stroke [{a_stroke[0]:g}, {a_stroke[1]:g}] rad at sample {k} "
                              f"on both A/C branches (A = +-{a_pos[k]:.6g} rad)")
-        sign = np.where(pos_ok, 1.0, -1.0)
+        sign = np.where(pos_ok | ~neg_ok, 1.0, -1.0)
     else:
         relative = np.where(np.cumsum(_path_flips(a_pos, c_pos)) % 2 == 1, -1.0, 1.0)
         candidates = [relative, -relative]
@@ -132,9 +133,9 @@ def solve_rotary(O: np.ndarray, *, branch: str = "auto", path: bool = True, prev
                     wrap_pi(c_pos[0] + (np.pi if s[0] < 0 else 0.0) - previous_ac[1]) ** 2
             candidates.sort(key=distance)
         fitting = [s for s in candidates if _inside(s * a_pos, a_stroke).all()]
-        if not fitting:
+        if not fitting and enforce_stroke:
             raise _no_branch_fits(a_pos, candidates, a_stroke)
-        sign = fitting[0]
+        sign = (fitting or candidates)[0]
 
     a = sign * a_pos
     c = c_pos + np.where(sign < 0, np.pi, 0.0)

@@ -85,7 +85,7 @@ class TableTiltingAC(KinematicModel):
         O = _validate.as_samples(O, "O", 3)
         _validate.same_length(C.shape[0], O, "O")
         _validate.check_unit(O, "O", self.unit_tol)
-        rot = self._rotary(O, branch, previous, path)
+        rot = self._rotary(O, branch, previous, path, check_strokes)
         Q = np.column_stack([self._cartesian(C, rot.a, rot.c), rot.a, rot.c])
         if check_strokes:
             self.check_strokes(Q)
@@ -106,7 +106,7 @@ class TableTiltingAC(KinematicModel):
         _validate.same_length(C_derivs.shape[1], O_derivs, "O_derivs")
         _validate.check_unit(O_derivs[0], "O_derivs[0]", self.unit_tol)
         _validate.check_tangent(O_derivs, "O_derivs", self.unit_tol)
-        rot = self._rotary(O_derivs[0], branch, previous, path)
+        rot = self._rotary(O_derivs[0], branch, previous, path, check_strokes)
         A_jet, C_jet = rotary_derivatives(O_derivs, rot.a, rot.c, rot.singular, rest_tol=self.singular_tol)
         Ra = rotation_jet(rot_x(rot.a), K_X, A_jet)
         Rc = rotation_jet(rot_z(rot.c), K_Z, C_jet)
@@ -134,11 +134,11 @@ class TableTiltingAC(KinematicModel):
         return ToolPose(C=tip, O=orientation_from_rotary(a, c))
 
     # -- internals --------------------------------------------------------------------------------
-    def _rotary(self, O, branch, previous, path):
+    def _rotary(self, O, branch, previous, path, check_strokes):
         _validate.check_branch(branch)
         prev = _validate.as_previous(previous, self.n_axes, self.axis_names)
         return solve_rotary(O, branch=branch, path=path, previous_ac=None if prev is None else prev[3:],
-                            a_stroke=self.a_stroke, singular_tol=self.singular_tol)
+                            a_stroke=self.a_stroke, enforce_stroke=check_strokes, singular_tol=self.singular_tol)
 
     def _cartesian(self, C, a, c):
         # Eq. 4.41-4.42: Q_xyz = R(u) C(u) + L(u) - diag(-1,-1,1) T, R(u) = diag(-1,-1,1) Rot(X,A) Rot(Z,C).
