@@ -15,6 +15,9 @@ Branch rule (``branch``):
   branch the path starts on (both distances are symmetric in it), so the whole choice reduces
   to one start sign: the one keeping A inside its stroke, and if both do, the one nearest
   ``previous`` (the axis position before the first sample), else the positive one (Eq. 4.33).
+  If neither keeps A inside, LimitError (with ``check_strokes=False``: the preferred one). The
+  rule assumes path samples closer than the joint motion's features (interpolator or scheduler
+  sampling); for sparse, unrelated poses use ``path=False``.
 * ``'auto'`` on independent poses (``path=False``): per sample, positive if inside the A stroke,
   else negative.
 

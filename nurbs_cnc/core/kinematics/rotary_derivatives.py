@@ -25,10 +25,6 @@ from __future__ import annotations
 import numpy as np
 
 
-def _dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    return np.einsum("ni,ni->n", u, v)
-
-
 def rotary_derivatives(O_derivs: np.ndarray, a: np.ndarray, c: np.ndarray, singular: np.ndarray,
                        rest_tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
     """A and C with their 1st-3rd u-derivatives, each (4, N).
@@ -37,13 +33,11 @@ def rotary_derivatives(O_derivs: np.ndarray, a: np.ndarray, c: np.ndarray, singu
     chosen branch [rad]; singular: (N,) pole flags. ``rest_tol`` [rad/u]: |A'| at or below it on a
     pole sample means the tool axis rests there.
     """
-    _, O1, O2, O3 = O_derivs
     sa, ca, sc, cc = np.sin(a), np.cos(a), np.sin(c), np.cos(c)
-    zero = np.zeros_like(a)
-    e_a = np.stack([ca * sc, ca * cc, -sa], axis=1)
-    e_c = np.stack([cc, -sc, zero], axis=1)
-    pa1, pa2, pa3 = _dot(e_a, O1), _dot(e_a, O2), _dot(e_a, O3)
-    pc1, pc2, pc3 = _dot(e_c, O1), _dot(e_c, O2), _dot(e_c, O3)
+    Ox, Oy, Oz = O_derivs[1:, :, 0], O_derivs[1:, :, 1], O_derivs[1:, :, 2]
+    # Projections of the 1st-3rd derivatives of O on e_a and e_c (see the module docstring).
+    pa1, pa2, pa3 = ca * (sc * Ox + cc * Oy) - sa * Oz
+    pc1, pc2, pc3 = cc * Ox - sc * Oy
 
     regular = ~singular
     safe_sa = np.where(regular, sa, 1.0)

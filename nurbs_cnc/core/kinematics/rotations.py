@@ -1,8 +1,10 @@
-"""Basic rotations of the table-tilting A/C chain and their derivatives along a path.
+"""Basic rotations of the table-tilting A/C chain, applied to vectors and to their u-derivatives.
 
-``Rot(X, a)`` and ``Rot(Z, c)`` are the right-handed basic rotations of Eq. 4.27
-(``Rot(X, a) = expm(a K_x)`` with the skew generator ``K_x``). Batched: angles (N,) give
-matrices (N, 3, 3).
+``Rot(X, a)`` and ``Rot(Z, c)`` are the right-handed basic rotations of Eq. 4.27. Each turns one
+coordinate plane, so it is a complex multiplication: Rot(Z, c) maps x + i y to e^{ic} (x + i y),
+Rot(X, a) maps y + i z to e^{ia} (y + i z). Along a path this makes the derivatives of R(u) v(u)
+(Eq. 4.53-4.54) plain Leibniz products of the phasor's and the vector's derivatives, without
+3x3 matrices or their partial derivatives.
 """
 from __future__ import annotations
 
@@ -10,50 +12,45 @@ import numpy as np
 
 from nurbs_cnc.core.errors import InputError
 
-# Skew generators: d/da Rot(X, a) = Rot(X, a) K_X, and K^3 = -K for a unit axis.
-K_X = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
-K_Z = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
-
 # diag(-1, -1, 1) of Eq. 4.37-4.42: the X and Y slides carry the table, Z carries the tool.
 FLIP_XY = np.array([-1.0, -1.0, 1.0])
 
-
-def rot_x(a: np.ndarray) -> np.ndarray:
-    """Rot(X, a) for angles (N,) [rad] -> (N, 3, 3)."""
-    ca, sa = np.cos(a), np.sin(a)
-    R = np.zeros(np.shape(a) + (3, 3))
-    R[..., 0, 0] = 1.0
-    R[..., 1, 1], R[..., 1, 2] = ca, -sa
-    R[..., 2, 1], R[..., 2, 2] = sa, ca
-    return R
+# The coordinate plane (first, second) that a rotation about each axis turns.
+PLANES = {"x": (1, 2), "z": (0, 1)}
+_BINOMIAL = ((1,), (1, 1), (1, 2, 1), (1, 3, 3, 1))
 
 
-def rot_z(c: np.ndarray) -> np.ndarray:
-    """Rot(Z, c) for angles (N,) [rad] -> (N, 3, 3)."""
-    cc, sc = np.cos(c), np.sin(c)
-    R = np.zeros(np.shape(c) + (3, 3))
-    R[..., 0, 0], R[..., 0, 1] = cc, -sc
-    R[..., 1, 0], R[..., 1, 1] = sc, cc
-    R[..., 2, 2] = 1.0
-    return R
+def rotate(v: np.ndarray, axis: str, angle: np.ndarray) -> np.ndarray:
+    """Rot(axis, angle) v for vectors v (N, 3) and angles (N,) [rad]; a negative angle is the inverse."""
+    i, j = PLANES[axis]
+    turned = np.exp(1j * angle) * (v[..., i] + 1j * v[..., j])
+    out = v.copy()
+    out[..., i], out[..., j] = turned.real, turned.imag
+    return out
 
 
-def rotation_jet(R: np.ndarray, K: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """A basic rotation and its 1st-3rd derivatives along the path.
+def leibniz(f: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """Derivatives 0-3 of a product from those of its factors, (f g)^(n) = sum_k binom(n, k) f^(k) g^(n-k);
+    f, g: (4, N, ...) broadcasting against each other."""
+    return np.stack([sum(w * f[k] * g[n - k] for k, w in enumerate(row)) for n, row in enumerate(_BINOMIAL)])
 
-    R: (N, 3, 3) rotation about a fixed unit axis with generator K (3, 3); angle: (4, N), the
-    angle and its u-derivatives. Returns (4, N, 3, 3). With R' = R K theta' (Faa di Bruno):
-    R'' = R (K^2 theta'^2 + K theta''), R''' = R (K^3 theta'^3 + 3 K^2 theta' theta'' + K theta''').
-    """
-    K2 = K @ K
-    K3 = K2 @ K
-    t1, t2, t3 = angle[1], angle[2], angle[3]
-    jet = np.empty((4,) + R.shape)
-    jet[0] = R
-    jet[1] = (R @ K) * t1[:, None, None]
-    jet[2] = R @ (K2 * (t1 ** 2)[:, None, None] + K * t2[:, None, None])
-    jet[3] = R @ (K3 * (t1 ** 3)[:, None, None] + K2 * (3.0 * t1 * t2)[:, None, None] + K * t3[:, None, None])
-    return jet
+
+def phasor_jet(theta: np.ndarray) -> np.ndarray:
+    """e^{i theta(u)} and its 1st-3rd u-derivatives (4, N) complex, from theta's (4, N) [rad/u^k]:
+    (e^{i theta})' = i theta' e^{i theta}, '' = (i theta'' - theta'^2) e^{i theta},
+    ''' = (i theta''' - 3 theta' theta'' - i theta'^3) e^{i theta}."""
+    t0, t1, t2, t3 = theta
+    e = np.exp(1j * t0)
+    return np.stack([e, 1j * t1 * e, (1j * t2 - t1 ** 2) * e, (1j * (t3 - t1 ** 3) - 3.0 * t1 * t2) * e])
+
+
+def rotate_jet(v: np.ndarray, axis: str, theta: np.ndarray) -> np.ndarray:
+    """(Rot(axis, theta(u)) v(u))^(n), n = 0..3, for v (4, N, 3) and theta (4, N) -> (4, N, 3)."""
+    i, j = PLANES[axis]
+    turned = leibniz(phasor_jet(theta), v[..., i] + 1j * v[..., j])
+    out = v.copy()
+    out[..., i], out[..., j] = turned.real, turned.imag
+    return out
 
 
 def orientation_from_rotary(A, C) -> np.ndarray:

@@ -27,24 +27,10 @@ from nurbs_cnc.core.kinematics.base import KinematicModel
 from nurbs_cnc.core.kinematics.results import InverseResult, ToolPose
 from nurbs_cnc.core.kinematics.rotary import solve_rotary
 from nurbs_cnc.core.kinematics.rotary_derivatives import rotary_derivatives
-from nurbs_cnc.core.kinematics.rotations import FLIP_XY, K_X, K_Z, orientation_from_rotary, rot_x, rot_z, rotation_jet
+from nurbs_cnc.core.kinematics.rotations import FLIP_XY, orientation_from_rotary, rotate, rotate_jet
 from nurbs_cnc.core.machine import OFFSET_KEYS as MACHINE_OFFSET_KEYS
 
 OFFSET_KEYS = MACHINE_OFFSET_KEYS["table_tilting_ac"]
-_BINOMIAL = ((1,), (1, 1), (1, 2, 1), (1, 3, 3, 1))
-
-
-def _apply(R: np.ndarray, v: np.ndarray) -> np.ndarray:
-    return np.einsum("nij,nj->ni", R, v)
-
-
-def _apply_jet(R_jet: np.ndarray, v_jet: np.ndarray) -> np.ndarray:
-    """(R v)^(n) = sum_k binom(n, k) R^(k) v^(n-k) for n = 0..3 (Leibniz; Eq. 4.53 is its n <= 3 case)."""
-    out = np.zeros(v_jet.shape)
-    for n, row in enumerate(_BINOMIAL):
-        for k, weight in enumerate(row):
-            out[n] += weight * _apply(R_jet[k], v_jet[n - k])
-    return out
 
 
 class TableTiltingAC(KinematicModel):
@@ -99,7 +85,8 @@ class TableTiltingAC(KinematicModel):
         C_derivs: (4, N, 3) tool tip C, C', C'', C''' [mm/u^k]; O_derivs: (4, N, 3) unit orientation
         and its u-derivatives (Eq. 4.51). Rotary derivatives: :mod:`.rotary_derivatives` (finite at
         the pole, see there). Cartesian ones: Leibniz on Eq. 4.52 with R^(n) from the rotary
-        derivatives, including the mixed A-C terms that Eq. 4.54 leaves out.
+        derivatives (as phasor products, :mod:`.rotations`), which include the mixed A-C terms
+        that Eq. 4.54 leaves out.
         """
         C_derivs = _validate.as_derivative_stack(C_derivs, "C_derivs", 3)
         O_derivs = _validate.as_derivative_stack(O_derivs, "O_derivs", 3)
@@ -108,13 +95,11 @@ class TableTiltingAC(KinematicModel):
         _validate.check_tangent(O_derivs, "O_derivs", self.unit_tol)
         rot = self._rotary(O_derivs[0], branch, previous, path, check_strokes)
         A_jet, C_jet = rotary_derivatives(O_derivs, rot.a, rot.c, rot.singular, rest_tol=self.singular_tol)
-        Ra = rotation_jet(rot_x(rot.a), K_X, A_jet)
-        Rc = rotation_jet(rot_z(rot.c), K_Z, C_jet)
         P = C_derivs.copy()
         P[0] += self.L_c_w
-        inner = _apply_jet(Rc, P)
+        inner = rotate_jet(P, "z", C_jet)
         inner[0] += self.L_a_c
-        xyz = FLIP_XY * _apply_jet(Ra, inner)
+        xyz = FLIP_XY * rotate_jet(inner, "x", A_jet)
         xyz[0] += FLIP_XY * (self.L_Ty_a - self.L_Tz_t)
         derivs = np.concatenate([xyz, A_jet[:, :, None], C_jet[:, :, None]], axis=2)
         if check_strokes:
@@ -127,10 +112,9 @@ class TableTiltingAC(KinematicModel):
         """Tool tip C (N, 3) [mm] and orientation O (N, 3) in the workpiece frame for axis positions Q (N, 5)."""
         Q = _validate.as_samples(Q, "Q", 5)
         a, c = Q[:, 3], Q[:, 4]
-        # Eq. 4.35-4.39 read backwards: C = R^T (diag(-1,-1,1) Q_xyz + L_Tz,t - L_Ty,a - Rot(X,A) L_a,c) - L_c,w.
+        # Eq. 4.35-4.39: C = Rot(Z,C)^T (Rot(X,A)^T (diag(-1,-1,1) Q_xyz + L_Tz,t - L_Ty,a) - L_a,c) - L_c,w.
         table = FLIP_XY * Q[:, :3] + (self.L_Tz_t - self.L_Ty_a)
-        in_a = np.einsum("nji,nj->ni", rot_x(a), table) - self.L_a_c
-        tip = np.einsum("nji,nj->ni", rot_z(c), in_a) - self.L_c_w
+        tip = rotate(rotate(table, "x", -a) - self.L_a_c, "z", -c) - self.L_c_w
         return ToolPose(C=tip, O=orientation_from_rotary(a, c))
 
     # -- internals --------------------------------------------------------------------------------
@@ -142,5 +126,5 @@ class TableTiltingAC(KinematicModel):
 
     def _cartesian(self, C, a, c):
         # Eq. 4.41-4.42: Q_xyz = R(u) C(u) + L(u) - diag(-1,-1,1) T, R(u) = diag(-1,-1,1) Rot(X,A) Rot(Z,C).
-        inner = _apply(rot_z(c), C + self.L_c_w) + self.L_a_c
-        return FLIP_XY * (_apply(rot_x(a), inner) + self.L_Ty_a - self.L_Tz_t)
+        inner = rotate(C + self.L_c_w, "z", c) + self.L_a_c
+        return FLIP_XY * (rotate(inner, "x", a) + self.L_Ty_a - self.L_Tz_t)
