@@ -60,7 +60,8 @@ class Machine:
     def offset(self, key: str) -> tuple[float, float, float]:
         """A kinematic offset [mm]; (0, 0, 0) when the file leaves it out."""
         if key not in OFFSET_KEYS[self.kinematics]:
-            raise InputError(f"a {self.kinematics} machine has no offset {key!r}; offsets: {OFFSET_KEYS[self.kinematics]}")
+            raise InputError(f"a {self.kinematics} machine has no offset {key!r}; "
+                             f"offsets: {OFFSET_KEYS[self.kinematics]}")
         return tuple(self.offsets.get(key, (0.0, 0.0, 0.0)))
 
     def limits(self, kind: str) -> tuple[float, ...]:

@@ -29,7 +29,8 @@ def poses(n=5, a=0.4):
 def test_a_stroke_on_both_branches(kin):
     C, O = poses()
     O[3] = tilted(2.5)
-    with pytest.raises(LimitError, match=r"axis 'a' leaves its stroke \[-2.2, 2.2\] rad on both A/C branches.*sample 3"):
+    both = r"axis 'a' leaves its stroke \[-2.2, 2.2\] rad on both A/C branches.*sample 3"
+    with pytest.raises(LimitError, match=both):
         kin.inverse(C, O)
     with pytest.raises(LimitError, match=r"axis 'a' leaves its stroke \[-2.2, 2.2\] rad at sample 3: -2.5"):
         kin.inverse(C, O, branch="negative")
@@ -42,7 +43,8 @@ def test_a_stroke_on_both_branches(kin):
 def test_cartesian_stroke(kin):
     C, O = poses()
     C[2, 0] = 450.0
-    with pytest.raises(LimitError, match=r"axis 'x' leaves its stroke \[-400, 400\] mm at sample 2: -429.90142 mm \(1 of 5 samples outside"):
+    message = r"axis 'x' leaves its stroke \[-400, 400\] mm at sample 2: -429.90142 mm \(1 of 5 samples outside"
+    with pytest.raises(LimitError, match=message):
         kin.inverse(C, O)
 
 

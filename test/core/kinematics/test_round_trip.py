@@ -63,7 +63,8 @@ def test_ik_of_fk_is_identity_on_random_axis_positions(trt_offsets, sign):
     kin = TableTiltingAC(trt_offsets)
     rng = np.random.default_rng(11)
     n = 2000
-    Q = np.column_stack([rng.uniform(-300, 300, (n, 3)), sign * rng.uniform(0.05, 2.1, n), rng.uniform(-np.pi, np.pi, n)])
+    Q = np.column_stack([rng.uniform(-300, 300, (n, 3)), sign * rng.uniform(0.05, 2.1, n),
+                         rng.uniform(-np.pi, np.pi, n)])
     tip, axis = kin.forward(Q)
     ik = kin.inverse(tip, axis, branch="positive" if sign > 0 else "negative", path=False)
     assert np.abs(ik.Q - Q).max() < TOL  # mm and rad

@@ -54,7 +54,8 @@ def test_spiral_axis_ranges_and_length(solved):
     u, C, A, Cr, O, kin = solved
     ik = kin.inverse(C, O, branch="negative")
     assert np.allclose(np.linalg.norm(ik.Q[:, :3], axis=1), np.linalg.norm(C, axis=1), rtol=0, atol=1e-12)
-    assert -np.arccos(-1 / np.sqrt(5)) - 1e-12 <= ik.axis("a").min() and ik.axis("a").max() <= -np.arccos(1 / np.sqrt(5)) + 1e-12
+    a = ik.axis("a")
+    assert -np.arccos(-1 / np.sqrt(5)) - 1e-12 <= a.min() and a.max() <= -np.arccos(1 / np.sqrt(5)) + 1e-12
     C1 = np.column_stack([-15 * np.sin(u) + 5 * np.cos(u), 15 * np.cos(u) + 5 * np.sin(u), np.full_like(u, 15.0)])
     C2 = np.column_stack([-C[:, 0], -C[:, 1], np.zeros_like(u)])
     C3 = np.column_stack([-C1[:, 0], -C1[:, 1], np.zeros_like(u)])
