@@ -142,19 +142,17 @@ def solve_rotary(O: np.ndarray, *, branch: str = "auto", path: bool = True, prev
 
     a = sign * a_pos
     c = c_pos + np.where(sign < 0, np.pi, 0.0)
-    if path:
+    if not path:
+        c = np.where(singular, fallback, wrap_pi(c))
+    elif singular.all():
+        c = np.full(n, fallback)
+    else:
         c = np.unwrap(c)
         if previous_ac is not None:
             c += TWO_PI * np.round((previous_ac[1] - c[0]) / TWO_PI)
-            if singular.any() and not singular.all():
-                first_defined = int(np.argmax(~singular))
-                c[:first_defined] = previous_ac[1]
-            elif singular.all():
-                c[:] = previous_ac[1]
+            c[:int(np.argmax(~singular))] = previous_ac[1]  # leading pole samples hold the previous C
         else:
             c += wrap_pi(c[0]) - c[0]
-    else:
-        c = wrap_pi(c)
     branch_arr = np.where(sign < 0, -1, 1).astype(np.int8)
     flips = np.flatnonzero(np.diff(branch_arr)) + 1
     return RotarySolution(a=a, c=c, branch=branch_arr, singular=singular, flips=flips)

@@ -107,3 +107,12 @@ def test_grazing_the_pole(kin, miss, flips):
     assert steps.max() < (0.05 if flips else 0.5)
     tip, axis = kin.forward(res.Q)
     assert np.abs(axis - O).max() < 1e-15
+
+
+@pytest.mark.parametrize("branch", ["auto", "positive", "negative"])
+def test_pole_c_is_the_held_value_on_every_branch(kin, branch):
+    O = np.tile([0.0, 0.0, 1.0], (4, 1))
+    C = np.zeros((4, 3))
+    assert np.all(kin.inverse(C, O, branch=branch).axis("c") == 0.0)
+    assert np.all(kin.inverse(C, O, branch=branch, previous=[0, 0, 0, 0, -4.0]).axis("c") == -4.0)
+    assert np.all(kin.inverse(C, O, branch=branch, path=False).axis("c") == 0.0)
