@@ -6,7 +6,7 @@ multi-segment planner and the resulting :class:`FeedProfile`.
     result.status, result.profile.duration, result.profile.s(t)
 """
 from nurbs_cnc.core.feed.constraints import (
-    CONSTRAINTS, AxisLimits, ConstraintCurve, FeedLimits, drive_constraint_curve, geometric_limits,
+    CONSTRAINTS, DEFAULT_SCALES, AxisLimits, ConstraintCurve, FeedLimits, drive_constraint_curve, geometric_limits,
 )
 from nurbs_cnc.core.feed.limited_jerk import (
     SHAPES, Transition, reachable_feed, transition_duration, transition_length, transition_phases,
@@ -15,7 +15,7 @@ from nurbs_cnc.core.feed.planner import FeedScheduler, Plateau, ScheduleResult, 
 from nurbs_cnc.core.feed.profile import FeedProfile, Segment
 
 __all__ = [
-    "CONSTRAINTS", "SHAPES", "AxisLimits", "ConstraintCurve", "FeedLimits", "FeedProfile", "FeedScheduler",
+    "CONSTRAINTS", "DEFAULT_SCALES", "SHAPES", "AxisLimits", "ConstraintCurve", "FeedLimits", "FeedProfile", "FeedScheduler",
     "Plateau", "ScheduleResult", "ScheduleStatus", "Segment", "Transition", "drive_constraint_curve",
     "geometric_limits", "reachable_feed", "transition_duration", "transition_length", "transition_phases",
 ]

@@ -16,16 +16,16 @@ per axis). Eq. 4.61 and 4.65 bound them with the maxima of each normalized term 
 separately, which can mix axes; the per-axis form is exact for the same inequalities and never
 lower.
 
-Beyond the thesis: Eq. 4.76-4.77 assume the tangential A_max and J_max are within what every
-drive can follow. Where the path's lever arms make |Q_s,i| A_max or |Q_s,i| J_max exceed (or
-nearly exhaust) a drive's budget, the thesis' curve drops to zero or has no real root (the
-5-axis spiral of Sec. 4.7 with A = 1000, J = 1e4 does so on a quarter of its length). There the
-curve keeps a fraction ``min_feed_fraction`` of the cruise limit (the feed the drives allow at
-s'' = s''' = 0) and the tangential acceleration and jerk are scaled down locally instead:
-``A_local(s) = sigma(s) A_max``, ``J_local(s) = sigma(s) J_max``, sigma in (0, 1]. The planner sizes
-every transition with the smallest A_local / J_local over its span, so the drives stay within
-their limits there too. Where A_max, J_max leave at least that fraction, sigma = 1 and the curve
-is the thesis' one.
+Beyond the thesis: Eq. 4.76-4.77 reserve the full A_max and J_max at every point and assume the
+drives can follow them. Where the path's lever arms make |Q_s,i| A_max or |Q_s,i| J_max exhaust a
+drive's budget, the thesis' curve drops to zero or its cubic has no positive root (the 5-axis
+spiral of Sec. 4.7 with A = 1000, J = 1e4 does so on a quarter of its length); and everywhere it
+holds a cruising feed below what the drives allow at constant feed. So the curve is kept as a
+ladder: ``ladder[m]`` is the limit of Eq. 4.76-4.77 when transitions use ``scales[m]`` times
+(A_max, J_max), from the thesis' scale 1 down to scale 0, the cruise limit (Eq. 4.56, 4.60 and
+4.64: no tangential acceleration or jerk). The planner lets each constant-feed plateau choose the
+scale of the transitions it hosts; a plateau hosting none may cruise up to ``feed``, the scale-0
+envelope. ``scales=(1.0,)`` keeps the thesis' curve alone.
 """
 from __future__ import annotations
 
@@ -38,6 +38,8 @@ from nurbs_cnc.core.errors import InputError, LimitError
 
 CONSTRAINTS = ("feed", "velocity", "acceleration", "jerk", "curvature", "chord")
 DRIVE_CONSTRAINTS = ("velocity", "acceleration", "jerk")
+# Scale ladder: steps of about 1/sqrt(2) from the thesis' full A_max, J_max down to cruise only.
+DEFAULT_SCALES = (1.0, 0.7, 0.5, 0.35, 0.25, 0.18, 0.12, 0.08, 0.05, 0.0)
 
 
 def _check_positive(value, name: str, optional: bool = False) -> float | None:
@@ -51,14 +53,31 @@ def _check_positive(value, name: str, optional: bool = False) -> float | None:
     return value
 
 
+def check_scales(scales) -> tuple[float, ...]:
+    """Validate a transition-scale ladder: strictly decreasing values in [0, 1], the first > 0."""
+    try:
+        values = tuple(float(x) for x in scales)
+    except (TypeError, ValueError):
+        raise InputError(f"scales must be a sequence of numbers in [0, 1], got {scales!r}") from None
+    if not values:
+        raise InputError("scales must not be empty")
+    if not all(math.isfinite(x) and 0.0 <= x <= 1.0 for x in values):
+        raise InputError(f"scales must lie in [0, 1], got {values!r}")
+    if any(b >= a for a, b in zip(values, values[1:])):
+        raise InputError(f"scales must decrease strictly, got {values!r}")
+    if values[0] == 0.0:
+        raise InputError("scales need a value > 0: transitions must be able to accelerate")
+    return values
+
+
 @dataclass(frozen=True)
 class FeedLimits:
     """Tangential limits and geometric tolerances of one schedule.
 
     V_max [mm/s], A_max [mm/s^2], J_max [mm/s^3]; chord_error ER [mm] (None: no chord
     constraint); Ts [s] the interpolation period; k_star [1/mm] of Eq. 4.69 (None: no curvature
-    rule; the thesis' 'feed halves at curvature 2 1/mm' is k_star = 2); min_feed_fraction in
-    (0, 1): see the module docstring.
+    rule; the thesis' 'feed halves at curvature 2 1/mm' is k_star = 2); scales: the transition
+    scale ladder (module docstring; (1.0,) is the thesis' curve alone).
     """
 
     V_max: float
@@ -67,20 +86,18 @@ class FeedLimits:
     chord_error: float | None = None
     Ts: float = 0.001
     k_star: float | None = None
-    min_feed_fraction: float = 0.7
+    scales: tuple[float, ...] = DEFAULT_SCALES
 
     def __post_init__(self):
         for name in ("V_max", "A_max", "J_max", "Ts"):
             object.__setattr__(self, name, _check_positive(getattr(self, name), name))
         for name in ("chord_error", "k_star"):
             object.__setattr__(self, name, _check_positive(getattr(self, name), name, optional=True))
-        mu = self.min_feed_fraction
-        if isinstance(mu, bool) or not isinstance(mu, (int, float)) or not 0.0 < mu < 1.0:
-            raise InputError(f"min_feed_fraction must be in (0, 1), got {mu!r}")
+        object.__setattr__(self, "scales", check_scales(self.scales))
 
     def to_dict(self) -> dict:
         return {"V_max": self.V_max, "A_max": self.A_max, "J_max": self.J_max, "chord_error": self.chord_error,
-                "Ts": self.Ts, "k_star": self.k_star, "min_feed_fraction": self.min_feed_fraction}
+                "Ts": self.Ts, "k_star": self.k_star, "scales": list(self.scales)}
 
 
 @dataclass(frozen=True)
@@ -120,23 +137,26 @@ class AxisLimits:
 
 
 class ConstraintCurve:
-    """Feed limit on an s-grid: the planner's input.
+    """Feed limits on an s-grid: the planner's input.
 
-    Attributes (N grid points)
-    --------------------------
+    Attributes (N grid points, m scales)
+    ------------------------------------
     s : (N,) displacement [mm], s[0] = 0, strictly increasing; S = s[-1].
-    feed : (N,) effective limit [mm/s], the minimum over ``limits``; > 0.
-    limits : (len(CONSTRAINTS), N) each constraint's limit (inf where it does not apply).
-    active : (N,) index into CONSTRAINTS of the binding constraint.
-    active_axis : dict drive constraint -> (N,) index of the binding axis (-1 if none).
-    A_local, J_local : (N,) the tangential acceleration / jerk a transition may use at s.
+    feed : (N,) envelope [mm/s], > 0: no feed may exceed it (for a drive curve, the cruise limit).
+    scales : (m,) transition scales, strictly decreasing in [0, 1].
+    ladder : (m, N) feed limit [mm/s] wherever transitions use scales[k] x (A_max, J_max); 0 where
+        that scale is infeasible; non-decreasing down the ladder and <= feed.
+    limits : (len(CONSTRAINTS), N) each constraint's limit at the thesis' scale 1 (Fig. 4.16; inf
+        where it does not apply, 0 where it is infeasible).
+    active : (N,) index into CONSTRAINTS of the constraint binding at scale 1.
+    active_axis : dict drive constraint -> (N,) index of its binding axis at scale 1 (-1: none).
     A_max, J_max : the requested tangential bounds. Ts : interpolation period [s].
 
-    Between grid points the curve is the linear interpolant of ``feed``; the planner keeps the
-    profile under min(feed[i], feed[i+1]) on each cell, hence under the interpolant.
+    Between grid points a limit is the linear interpolant of its grid values; the planner keeps
+    the profile under min(value[i], value[i+1]) on each cell, hence under the interpolant.
     """
 
-    def __init__(self, s, feed, A_max: float, J_max: float, *, limits=None, A_local=None, J_local=None,
+    def __init__(self, s, feed, A_max: float, J_max: float, *, scales=(1.0,), ladder=None, limits=None,
                  active_axis=None, axis_names=(), Ts: float = 0.001):
         s = np.asarray(s, dtype=float)
         feed = np.asarray(feed, dtype=float)
@@ -152,24 +172,30 @@ class ConstraintCurve:
         if np.any(steps <= 0):
             i = int(np.argmax(steps <= 0))
             raise InputError(f"s must increase strictly: s[{i + 1}] = {s[i + 1]!r} <= s[{i}] = {s[i]!r}")
-        bad = np.isnan(feed) | (feed <= 0) | np.isneginf(feed)
+        bad = np.isnan(feed) | (feed <= 0) | np.isinf(feed)
         if bad.any():
             i = int(np.argmax(bad))
-            raise InputError(f"feed limit must be > 0 everywhere: it is {feed[i]!r} mm/s at s = {s[i]:.6g} mm "
-                             f"(index {i}); the path cannot be traversed there")
-        if np.isinf(feed).any():
-            i = int(np.argmax(np.isinf(feed)))
-            raise InputError(f"feed limit is infinite at s = {s[i]:.6g} mm (index {i}); bound it with V_max")
+            raise InputError(f"feed limit must be finite and > 0 everywhere: it is {feed[i]!r} mm/s at "
+                             f"s = {s[i]:.6g} mm (index {i}); the path cannot be traversed there")
         self.A_max = _check_positive(A_max, "A_max")
         self.J_max = _check_positive(J_max, "J_max")
         self.Ts = _check_positive(Ts, "Ts")
         self.s = s
         self.feed = feed
-        self.A_local = self._local(A_local, self.A_max, "A_local")
-        self.J_local = self._local(J_local, self.J_max, "J_local")
+        self.scales = check_scales(scales)
+        if ladder is None:
+            ladder = np.broadcast_to(feed, (len(self.scales), s.size))
+        ladder = np.asarray(ladder, dtype=float)
+        if ladder.shape != (len(self.scales), s.size):
+            raise InputError(f"ladder must have shape {(len(self.scales), s.size)}, got {ladder.shape}")
+        if np.isnan(ladder).any() or (ladder < 0).any():
+            k, i = np.argwhere(np.isnan(ladder) | (ladder < 0))[0]
+            raise InputError(f"ladder[{k}] is {ladder[k, i]!r} at s = {s[i]:.6g} mm; limits must be >= 0")
+        # Smaller scales never allow less feed; the envelope caps all of them.
+        self.ladder = np.minimum(np.maximum.accumulate(ladder, axis=0), feed)
         if limits is None:
             limits = np.full((len(CONSTRAINTS), s.size), np.inf)
-            limits[0] = feed
+            limits[0] = self.ladder[0]
         self.limits = np.asarray(limits, dtype=float)
         if self.limits.shape != (len(CONSTRAINTS), s.size):
             raise InputError(f"limits must have shape {(len(CONSTRAINTS), s.size)}, got {self.limits.shape}")
@@ -177,21 +203,10 @@ class ConstraintCurve:
         self.active_axis = dict(active_axis or {})
         self.axis_names = tuple(axis_names)
 
-    def _local(self, values, bound: float, name: str) -> np.ndarray:
-        if values is None:
-            return np.full(self.s.shape, bound)
-        values = np.asarray(values, dtype=float)
-        if values.shape != self.s.shape:
-            raise InputError(f"{name} must have the shape of s {self.s.shape}, got {values.shape}")
-        bad = ~np.isfinite(values) | (values <= 0) | (values > bound * (1 + 1e-12))
-        if bad.any():
-            i = int(np.argmax(bad))
-            raise InputError(f"{name}[{i}] = {values[i]!r} must be in (0, {bound!r}]")
-        return np.minimum(values, bound)
-
     @classmethod
     def from_feed(cls, s, feed, A_max: float, J_max: float, Ts: float = 0.001) -> "ConstraintCurve":
-        """A curve given directly as feed limits (synthetic cases, or limits computed elsewhere)."""
+        """A curve given directly as one feed limit valid with the full A_max, J_max (synthetic
+        cases, or limits computed elsewhere)."""
         return cls(s, feed, A_max, J_max, Ts=Ts)
 
     @property
@@ -200,40 +215,44 @@ class ConstraintCurve:
         return float(self.s[-1])
 
     @property
-    def reduced(self) -> np.ndarray:
-        """(N,) True where A_local < A_max or J_local < J_max."""
-        return (self.A_local < self.A_max) | (self.J_local < self.J_max)
+    def nominal(self) -> np.ndarray:
+        """(N,) the thesis' effective constraint curve (scale 1), 0 where it is infeasible."""
+        return self.limits.min(axis=0)
 
-    def feed_at(self, s):
-        """Linear interpolant of the limit at displacements s [mm]."""
-        return np.interp(s, self.s, self.feed)
+    def feed_at(self, s, scale_index: int | None = None):
+        """Linear interpolant of the envelope (or of ladder[scale_index]) at displacements s [mm]."""
+        values = self.feed if scale_index is None else self.ladder[scale_index]
+        return np.interp(s, self.s, values)
 
     def summary(self) -> dict:
-        """Share of the path each constraint binds, the lowest limit and where, reduced share."""
+        """Share of the path each constraint binds (scale 1), lowest limits and where."""
         weights = np.empty_like(self.s)           # trapezoid weights: share of length per point
         steps = np.diff(self.s)
         weights[0], weights[-1] = steps[0] / 2, steps[-1] / 2
         weights[1:-1] = (steps[:-1] + steps[1:]) / 2
-        share = {name: float(weights[self.active == k].sum() / self.length) for k, name in enumerate(CONSTRAINTS)}
+        weights /= self.length
+        share = {name: float(weights[self.active == k].sum()) for k, name in enumerate(CONSTRAINTS)}
         axes = {}
         for kind, index in self.active_axis.items():
             mask = (self.active == CONSTRAINTS.index(kind)) & (index >= 0)
-            counts = {self.axis_names[i]: float(weights[mask & (index == i)].sum() / self.length)
-                      for i in range(len(self.axis_names))}
+            counts = {self.axis_names[i]: float(weights[mask & (index == i)].sum()) for i in range(len(self.axis_names))}
             axes[kind] = {name: value for name, value in counts.items() if value > 0}
+        nominal = self.nominal
         i = int(np.argmin(self.feed))
+        k = int(np.argmin(nominal))
         return {
             "points": int(self.s.size),
             "length": self.length,
             "active_share": share,
             "active_axis_share": axes,
-            "min_feed": float(self.feed[i]),
-            "min_feed_at_s": float(self.s[i]),
-            "min_feed_constraint": CONSTRAINTS[int(self.active[i])],
-            "max_feed": float(self.feed.max()),
-            "reduced_share": float(weights[self.reduced].sum() / self.length),
-            "A_local_min": float(self.A_local.min()),
-            "J_local_min": float(self.J_local.min()),
+            "min_nominal_feed": float(nominal[k]),
+            "min_nominal_feed_at_s": float(self.s[k]),
+            "min_nominal_constraint": CONSTRAINTS[int(self.active[k])],
+            "nominal_infeasible_share": float(weights[nominal <= 0].sum()),
+            "min_cruise_feed": float(self.feed[i]),
+            "min_cruise_feed_at_s": float(self.s[i]),
+            "max_cruise_feed": float(self.feed.max()),
+            "scales": list(self.scales),
         }
 
 
@@ -350,7 +369,7 @@ def drive_constraint_curve(s, Q_s, Q_ss, Q_sss, curvature, axes: AxisLimits, lim
     Q_s, Q_ss, Q_sss : (N, n_axes) dQ/ds, d2Q/ds2, d3Q/ds3 of the axis commands (axis unit per mm^k).
     curvature : (N,) tool-tip path curvature kappa [1/mm] (Eq. 4.68).
     axes : drive limits, same axis order as the columns of Q.
-    limits : tangential limits and tolerances.
+    limits : tangential limits, tolerances and the scale ladder.
 
     Raises LimitError if A_max / J_max exceed a linear axis' limit, InputError on bad arrays.
     """
@@ -359,33 +378,23 @@ def drive_constraint_curve(s, Q_s, Q_ss, Q_sss, curvature, axes: AxisLimits, lim
     n = s.size
     curv, chord = geometric_limits(kappa, limits)
     geometric = np.minimum(np.minimum(curv, chord), limits.V_max)
-    zeros = np.zeros(n)
-    # Cruise limit: what the drives allow with s'' = s''' = 0 (Eq. 4.56, 4.60, 4.64).
-    (vel, _), (acc0, _), (jerk0, _) = _drive_limits(aQs, aQss, aQsss, axes, zeros, zeros)
-    cruise = np.minimum.reduce([geometric, vel, acc0, jerk0])
-    A_full = np.full(n, limits.A_max)
-    J_full = np.full(n, limits.J_max)
-    (_, _), (acc, _), (jerk, _) = _drive_limits(aQs, aQss, aQsss, axes, A_full, J_full)
-    thesis = np.minimum.reduce([geometric, vel, acc, jerk])
-    target = limits.min_feed_fraction * cruise
-    short = thesis < target
-    sigma = np.ones(n)
-    if short.any():
-        F = target[short][:, None]
-        a, j = axes.acceleration, axes.jerk
-        with np.errstate(divide="ignore", invalid="ignore"):
-            s_acc = np.where(aQs[short] > 0, (a - aQss[short] * F**2) / (aQs[short] * limits.A_max), np.inf)
-            s_jerk = (j - aQsss[short] * F**3) / (3.0 * aQss[short] * F * limits.A_max + aQs[short] * limits.J_max)
-            s_jerk = np.where(np.isnan(s_jerk), np.inf, s_jerk)
-        sigma[short] = np.clip(np.minimum(s_acc.min(axis=1), s_jerk.min(axis=1)), 0.0, 1.0)
-        if np.any(sigma <= 0):
-            i = int(np.argmax(sigma <= 0))
-            raise LimitError(f"no tangential acceleration keeps the drives within their limits at s = {s[i]:.6g} mm")
-    A_local = sigma * limits.A_max
-    J_local = sigma * limits.J_max
-    (vel, vel_ax), (acc, acc_ax), (jerk, jerk_ax) = _drive_limits(aQs, aQss, aQsss, axes, A_local, J_local)
+
+    def at_scale(scale: float):
+        return _drive_limits(aQs, aQss, aQsss, axes, np.full(n, scale * limits.A_max), np.full(n, scale * limits.J_max))
+
+    (vel, vel_ax), (acc0, _), (jerk0, _) = at_scale(0.0)
+    cruise = np.minimum.reduce([geometric, vel, acc0, jerk0])        # Eq. 4.56, 4.60, 4.64
+    (_, _), (acc, acc_ax), (jerk, jerk_ax) = at_scale(1.0)
     table = np.vstack([np.full(n, limits.V_max), vel, acc, jerk, curv, chord])
-    feed = table.min(axis=0)
-    return ConstraintCurve(s, feed, limits.A_max, limits.J_max, limits=table, A_local=A_local, J_local=J_local,
+    ladder = np.empty((len(limits.scales), n))
+    for k, scale in enumerate(limits.scales):
+        if scale == 1.0:
+            ladder[k] = table.min(axis=0)
+        elif scale == 0.0:
+            ladder[k] = cruise
+        else:
+            (_, _), (acc_k, _), (jerk_k, _) = at_scale(scale)
+            ladder[k] = np.minimum.reduce([geometric, vel, acc_k, jerk_k])
+    return ConstraintCurve(s, cruise, limits.A_max, limits.J_max, scales=limits.scales, ladder=ladder, limits=table,
                            active_axis={"velocity": vel_ax, "acceleration": acc_ax, "jerk": jerk_ax},
                            axis_names=axes.names, Ts=limits.Ts)

@@ -3,29 +3,30 @@
 The profile is a sequence of constant-feed plateaus joined by limited-jerk (or jerk-continuous)
 transitions, starting from rest at s = 0 and stopping at s = S:
 
-1. Plateaus. The path is cut into runs of grid cells over which the constraint curve varies by
-   less than ``level_ratio``; each run becomes a plateau whose feed is the curve's minimum over it
-   (the thesis' 'minimum peaks of the constraint curve'; a finer ratio follows slopes with more
-   steps). Cell minima are used, so a plateau is under the curve's linear interpolant everywhere.
+1. Plateaus. The path is cut into runs of grid cells over which the envelope varies by less than
+   ``level_ratio``; each run becomes a plateau whose feed is the minimum of its limit over it (the
+   thesis' 'minimum peaks of the constraint curve'; a finer ratio follows slopes with more steps).
+   Cell minima are used, so a plateau is under the linear interpolant of its limit everywhere.
 2. Hosting. A transition between two plateaus runs inside the higher one: an acceleration at its
-   start, a deceleration at its end (ending exactly where the lower plateau begins). Feed is
-   monotone in a transition, so it never exceeds the plateau's feed and the profile stays under
-   the curve by construction. Transition lengths are L_min of Eq. 4.84-4.87 / 4.90.
+   start, a deceleration at its end, ending exactly where the lower plateau begins. Feed is
+   monotone in a transition, so it never exceeds the feed of the plateau hosting it and the
+   profile stays under the curve by construction. Transition lengths are L_min of Eq. 4.84-4.87 /
+   4.90.
 3. Backtracking. A plateau too short for what it hosts has its feed lowered to the highest feed
-   whose transitions fit: for one transition the reachable feed of Eq. 4.92; for two (a peak) by
+   whose transitions fit: for one transition the reachable feed of Eq. 4.92, for two (a peak) by
    bisection. Lowering a plateau lengthens the deceleration into it that the previous plateau
-   hosts, which may have to be lowered in turn - the backtracking of Eq. 4.88-4.89. A plateau that
-   has to drop to its neighbour's feed merges with it. Plateaus are settled lowest first, so a
-   settled low plateau is never revisited by a higher one's change.
-4. Local tangential limits. A transition uses A = min A_local and J = min J_local over its own
-   span (see :mod:`constraints`); its length is found by a short fixed point, because a longer
-   span can only lower the minima.
+   hosts, which may have to be lowered in turn: the backtracking of Eq. 4.88-4.89. A plateau that
+   has to drop to its neighbour's feed merges with it. Plateaus are settled lowest first.
+4. Transition scales. Each plateau's transitions use scale x (A_max, J_max) with a scale from the
+   curve's ladder, and its feed is capped by the ladder row of that scale; a plateau hosting no
+   transition may use scale 0 (cruise limit). Starting from the full scale where it is feasible,
+   each round re-picks every plateau's scale for the least local time given its neighbours and
+   re-levels; the fastest leveled plan is kept (each one is feasible on its own).
 
-With ``level_ratio=None`` the planner tries a few ratios and keeps the fastest profile.
+With ``level_ratio=None`` a few ratios are tried and the fastest profile is kept.
 """
 from __future__ import annotations
 
-import bisect
 import heapq
 import math
 import time
@@ -39,28 +40,32 @@ from nurbs_cnc.core.feed.constraints import ConstraintCurve
 from nurbs_cnc.core.feed.limited_jerk import RAMP_FACTOR, SHAPES, Transition, _scalar_length, _scalar_reachable
 from nurbs_cnc.core.feed.profile import FeedProfile, Segment, profile_from_pieces
 
-LEVEL_RATIOS = (1.05, 1.1, 1.2, 1.4, 2.0)
+LEVEL_RATIOS = (1.1, 1.2, 1.4)
+SCALE_ROUNDS = 6
 MAX_SAMPLES = 1e9          # a schedule longer than this many interpolation periods is refused
 
 
 class ScheduleStatus(str, Enum):
     """Outcome of :meth:`FeedScheduler.plan`.
 
-    ``OK``: every transition uses the full A_max and J_max. ``REDUCED_LIMITS``: some transitions
-    use a lower tangential acceleration or jerk so that the drives stay within their limits.
+    ``OK``: A_max and J_max are feasible for the drives along the whole path (the planner may
+    still pick gentler transitions where that is faster). ``LIMITED_BY_DRIVES``: somewhere the
+    drives cannot follow A_max / J_max (the thesis' curve is infeasible there); the transitions
+    there use a lower scale.
     """
 
     OK = "ok"
-    REDUCED_LIMITS = "reduced_limits"
+    LIMITED_BY_DRIVES = "limited_by_drives"
 
 
 @dataclass(frozen=True)
 class Plateau:
-    """A constant-feed stretch [s0, s1] at ``feed`` (including the transitions it hosts)."""
+    """A constant-feed stretch [s0, s1] at ``feed``, hosting transitions with ``scale`` x (A_max, J_max)."""
 
     s0: float
     s1: float
     feed: float
+    scale: float
 
 
 @dataclass(frozen=True)
@@ -85,6 +90,7 @@ class ScheduleResult:
     def summary(self) -> dict:
         """JSON-able digest for reports and the feed-profile document."""
         segments = self.profile.segments
+        moving = [seg for seg in segments if seg.kind != "cruise"]
         return {
             "status": self.status.value,
             "message": self.message,
@@ -92,11 +98,13 @@ class ScheduleResult:
             "length": self.profile.length,
             "shape": self.profile.shape,
             "plateaus": len(self.plateaus),
-            "transitions": sum(seg.kind != "cruise" for seg in segments),
+            "transitions": len(moving),
+            "max_feed": max(p.feed for p in self.plateaus),
+            "min_transition_A": min((seg.A for seg in moving), default=None),
+            "min_transition_J": min((seg.J for seg in moving), default=None),
             "level_ratio": self.level_ratio,
             "backtracks": self.backtracks,
             "merges": self.merges,
-            "max_feed": max(p.feed for p in self.plateaus),
             "compute_time_s": self.compute_time,
             "candidates": {str(k): v for k, v in self.candidates.items()},
             "constraints": self.curve.summary(),
@@ -107,79 +115,112 @@ class _RangeMin:
     """O(1) minimum of values[i0..i1] (sparse table)."""
 
     def __init__(self, values: np.ndarray):
-        self.table = [np.asarray(values, dtype=float)]
+        self.table = [np.asarray(values, dtype=float).tolist()]
         width = 1
-        while 2 * width <= self.table[0].size:
-            prev = self.table[-1]
-            self.table.append(np.minimum(prev[:-width], prev[width:]))
+        while 2 * width <= len(self.table[0]):
+            prev = np.asarray(self.table[-1])
+            self.table.append(np.minimum(prev[:-width], prev[width:]).tolist())
             width *= 2
 
     def __call__(self, i0: int, i1: int) -> float:
         k = (i1 - i0 + 1).bit_length() - 1
         row = self.table[k]
-        return float(min(row[i0], row[i1 - (1 << k) + 1]))
+        return min(row[i0], row[i1 - (1 << k) + 1])
 
 
 class _Node:
-    __slots__ = ("lo", "hi", "level", "prev", "next", "alive", "key")
+    __slots__ = ("lo", "hi", "scale", "level", "prev", "next", "alive", "runs")
 
-    def __init__(self, lo: int, hi: int, level: float):
-        self.lo, self.hi, self.level = lo, hi, level
+    def __init__(self, lo: int, hi: int, scale: int, level: float, run: int):
+        self.lo, self.hi, self.scale, self.level = lo, hi, scale, level
         self.prev = self.next = None
         self.alive = True
+        self.runs = [run]
 
 
 class _Plan:
-    """Leveling of one plateau partition; see the module docstring."""
+    """Leveling of one plateau partition with per-plateau scales; see the module docstring."""
 
     def __init__(self, curve: ConstraintCurve, shape: str):
-        self.s = curve.s
-        self.s_list = curve.s.tolist()
-        self.S = curve.length
+        self.s = curve.s.tolist()
         self.shape = shape
         self.factor = RAMP_FACTOR[shape]
-        self.A_min = _RangeMin(curve.A_local)
-        self.J_min = _RangeMin(curve.J_local)
-        self.n = curve.s.size
+        self.scales = curve.scales
+        self.A_max, self.J_max = curve.A_max, curve.J_max
+        self.caps = [_RangeMin(row) for row in curve.ladder]
         self.backtracks = 0
         self.merges = 0
 
-    # -- transitions with span-local limits -----------------------------------------------------
-    def _limits(self, a: float, b: float) -> tuple[float, float]:
-        """Smallest A_local, J_local over the grid cells that [a, b] touches."""
-        i0 = max(bisect.bisect_right(self.s_list, a) - 1, 0)
-        i1 = min(bisect.bisect_left(self.s_list, b), self.n - 1)
-        i1 = max(i1, i0)
-        return self.A_min(i0, i1), self.J_min(i0, i1)
+    # -- one plateau ----------------------------------------------------------------------------
+    def cap(self, lo: int, hi: int, scale: int) -> float:
+        return self.caps[scale](lo, hi)
 
-    def transition(self, anchor: float, f_lo: float, f_hi: float, forward: bool) -> tuple[float, float, float]:
-        """(L, A, J) of the transition f_lo <-> f_hi starting (forward) or ending at ``anchor``."""
-        if f_hi <= f_lo:
-            return 0.0, 0.0, 0.0
-        A, J = self._limits(anchor, anchor)
-        for _ in range(64):
-            L = _scalar_length(f_lo, f_hi, A, J / self.factor)
-            A2, J2 = self._limits(anchor, anchor + L) if forward else self._limits(anchor - L, anchor)
-            if A2 >= A and J2 >= J:
-                return L, A, J
-            A, J = min(A, A2), min(J, J2)
-        A, J = self.A_min(0, self.n - 1), self.J_min(0, self.n - 1)
-        return _scalar_length(f_lo, f_hi, A, J / self.factor), A, J
+    def limits(self, scale: int) -> tuple[float, float]:
+        return self.scales[scale] * self.A_max, self.scales[scale] * self.J_max
 
-    def need(self, node: _Node, level: float) -> float:
-        """Length the transitions hosted by ``node`` take at feed ``level``."""
-        left = node.prev.level if node.prev else 0.0
-        right = node.next.level if node.next else 0.0
-        total = 0.0
-        if left < level:
-            total += self.transition(self.s_list[node.lo], left, level, True)[0]
-        if right < level:
-            total += self.transition(self.s_list[node.hi], right, level, False)[0]
-        return total
+    def need(self, level: float, left: float, right: float, scale: int) -> float:
+        """Length of the transitions a plateau at ``level`` hosts towards lower neighbours."""
+        A, J = self.limits(scale)
+        if A <= 0.0:
+            return 0.0 if left >= level and right >= level else math.inf
+        j_eff = J / self.factor
+        return _scalar_length(left, level, A, j_eff) + _scalar_length(right, level, A, j_eff)
+
+    def fit(self, length: float, left: float, right: float, scale: int, level: float) -> float:
+        """Highest feed <= level whose hosted transitions fit ``length``; the higher lower neighbour's
+        feed (the floor) if none above it does."""
+        if self.need(level, left, right, scale) <= length:
+            return level
+        lower = [x for x in (left, right) if x < level]
+        floor = max(lower)
+        A, J = self.limits(scale)
+        if A <= 0.0:
+            return floor
+        if len(lower) == 1:
+            # One hosted transition filling the plateau: the reachable feed of Eq. 4.92.
+            new = min(_scalar_reachable(floor, length, A, J / self.factor) * (1.0 - 1e-12), level)
+            if new <= floor or self.need(new, left, right, scale) <= length:
+                return max(new, floor)
+            return self._bisect(length, left, right, scale, floor, new)
+        if self.need(floor, left, right, scale) > length:
+            return floor
+        return self._bisect(length, left, right, scale, floor, level)
+
+    def _bisect(self, length, left, right, scale, lo, hi) -> float:
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            if self.need(mid, left, right, scale) <= length:
+                lo = mid
+            else:
+                hi = mid
+            if hi - lo <= 1e-12 * hi:
+                break
+        return lo
+
+    def local_time(self, lo: int, hi: int, left: float, right: float, scale: int) -> float:
+        """Time a plateau over points lo..hi would take with this scale, neighbours fixed."""
+        cap = self.cap(lo, hi, scale)
+        if cap <= 0.0:
+            return math.inf
+        length = self.s[hi] - self.s[lo]
+        level = self.fit(length, left, right, scale, cap)
+        A, J = self.limits(scale)
+        if A <= 0.0:
+            return length / level if level == cap else math.inf
+        j_eff = J / self.factor
+        total, used = 0.0, 0.0
+        for other in (left, right):
+            if other < level:
+                L = _scalar_length(other, level, A, j_eff)
+                used += L
+                total += 2.0 * L / (other + level)
+        return total + max(length - used, 0.0) / level
 
     # -- leveling -------------------------------------------------------------------------------
-    def level(self, cells: list[tuple[int, int, float]]) -> list[_Node]:
-        nodes = [_Node(lo, hi, c) for lo, hi, c in cells]
+    def level(self, runs: list[tuple[int, int]], scales: list[int]) -> list[_Node]:
+        nodes = []
+        for i, ((lo, hi), scale) in enumerate(zip(runs, scales)):
+            nodes.append(_Node(lo, hi, scale, self.cap(lo, hi, scale), i))
         for a, b in zip(nodes, nodes[1:]):
             a.next, b.prev = b, a
         heap = [(node.level, i, node) for i, node in enumerate(nodes)]
@@ -189,63 +230,60 @@ class _Plan:
         while heap:
             budget -= 1
             if budget < 0:
-                raise ConvergenceError("feed planning did not settle the plateau feeds; "
-                                       "try another level_ratio")
+                raise ConvergenceError("feed planning did not settle the plateau feeds; try another level_ratio")
             _, _, node = heapq.heappop(heap)
-            if not node.alive:
-                continue
-            changed = self._settle(node)
-            for other in changed:
-                counter += 1
-                heapq.heappush(heap, (other.level, counter, other))
+            if node.alive:
+                for other in self._settle(node):
+                    counter += 1
+                    heapq.heappush(heap, (other.level, counter, other))
+        head = nodes[0]
+        while head.prev is not None:
+            head = head.prev
         out = []
-        node = nodes[0]
-        while node.prev is not None:
-            node = node.prev
-        while node is not None:
-            out.append(node)
-            node = node.next
+        while head is not None:
+            out.append(head)
+            head = head.next
         return out
+
+    def _neighbours(self, node: _Node) -> tuple[float, float]:
+        return (node.prev.level if node.prev else 0.0), (node.next.level if node.next else 0.0)
 
     def _settle(self, node: _Node) -> list[_Node]:
         """Make ``node`` host its transitions; returns the plateaus to re-check."""
-        length = self.s_list[node.hi] - self.s_list[node.lo]
-        if self.need(node, node.level) <= length:
+        left, right = self._neighbours(node)
+        if left >= node.level and right >= node.level:
             return []
-        left = node.prev.level if node.prev else 0.0
-        right = node.next.level if node.next else 0.0
-        lower = [x for x in (left, right) if x < node.level]
-        floor = max(lower)
-        if len(lower) == 1:
-            # One hosted transition filling the whole plateau: Eq. 4.92 with the plateau's limits.
-            A, J = self.A_min(node.lo, node.hi), self.J_min(node.lo, node.hi)
-            new = min(_scalar_reachable(floor, length, A, J / self.factor) * (1.0 - 1e-12), node.level)
-            if new > floor and self.need(node, new) > length:
-                new = self._bisect(node, floor, new, length)
-        else:
-            new = floor
-            if self.need(node, floor) <= length:
-                new = self._bisect(node, floor, node.level, length)
-        self.backtracks += 1
+        old = node.level
+        if self.scales[node.scale] == 0.0:
+            # A cruise-only plateau now has to host a transition: give it the fastest scale.
+            options = [(self.local_time(node.lo, node.hi, left, right, k), k)
+                       for k, value in enumerate(self.scales) if value > 0.0]
+            best_time, best = min(options)
+            if not math.isfinite(best_time):
+                raise InputError(f"no transition scale is feasible on s = [{self.s[node.lo]:.6g}, "
+                                 f"{self.s[node.hi]:.6g}] mm: the drives cannot accelerate there")
+            node.scale = best
+            node.level = min(node.level, self.cap(node.lo, node.hi, best))
+            if node.level >= left and node.level >= right:
+                return [x for x in (node.prev, node.next) if x is not None and x.level > node.level]
+        length = self.s[node.hi] - self.s[node.lo]
+        new = self.fit(length, left, right, node.scale, node.level)
+        if new == node.level and node.level == old:
+            return []
+        if new < node.level:
+            self.backtracks += 1
+        floor = max(x for x in (left, right) if x < node.level)
         if new <= floor * (1.0 + 1e-12):
             return self._merge(node, floor)
         node.level = new
         return [x for x in (node.prev, node.next) if x is not None and x.level > new]
 
-    def _bisect(self, node: _Node, lo: float, hi: float, length: float) -> float:
-        """Highest feed in [lo, hi) whose hosted transitions fit ``length`` (lo fits)."""
-        for _ in range(200):
-            mid = 0.5 * (lo + hi)
-            if self.need(node, mid) <= length:
-                lo = mid
-            else:
-                hi = mid
-            if hi - lo <= 1e-12 * hi:
-                break
-        return lo
-
     def _merge(self, node: _Node, floor: float) -> list[_Node]:
-        """Fold ``node`` into the neighbour at feed ``floor`` (the higher of its lower neighbours)."""
+        """Fold ``node`` into the neighbour at feed ``floor`` (the higher of its lower neighbours).
+
+        The merged plateau takes the smaller of the two scales: its ladder row is the higher one,
+        so the feed ``floor`` stays under it on both parts.
+        """
         if node.prev is not None and node.prev.level == floor:
             keep = node.prev
             keep.hi = node.hi
@@ -258,95 +296,125 @@ class _Plan:
             keep.prev = node.prev
             if node.prev is not None:
                 node.prev.next = keep
+        keep.scale = max(keep.scale, node.scale)
+        keep.runs = sorted(keep.runs + node.runs)
         node.alive = False
         self.merges += 1
         return [keep] + [x for x in (keep.prev, keep.next) if x is not None and x.level > keep.level]
 
-    # -- realization ----------------------------------------------------------------------------
-    def realize(self, nodes: list[_Node]) -> tuple[list, list[Segment], float, float]:
-        """Pieces of s(t), the segment table, and the smallest A, J any transition uses."""
-        pieces: list[tuple[float, np.ndarray, str, float, float]] = []
-        A_used, J_used = math.inf, math.inf
+    def rescale(self, nodes: list[_Node], n_runs: int) -> list[int]:
+        """Per run, the scale giving its settled plateau and its two neighbours the least time.
+
+        A plateau's scale sets its feed, which sizes the transitions its higher neighbours host
+        into it, so each candidate is scored over that window with the neighbours' feeds refitted.
+        """
+        out = [0] * n_runs
         for node in nodes:
-            left = node.prev.level if node.prev else 0.0
-            right = node.next.level if node.next else 0.0
+            left, right = self._neighbours(node)
+            prev, nxt = node.prev, node.next
+            length = self.s[node.hi] - self.s[node.lo]
+            scored = []
+            for k in range(len(self.scales)):
+                cap = self.cap(node.lo, node.hi, k)
+                own = self.local_time(node.lo, node.hi, left, right, k)
+                if not math.isfinite(own):
+                    continue
+                level = self.fit(length, left, right, k, cap)
+                total = own
+                if prev is not None:
+                    outer = prev.prev.level if prev.prev else 0.0
+                    total += self.local_time(prev.lo, prev.hi, outer, level, prev.scale)
+                if nxt is not None:
+                    outer = nxt.next.level if nxt.next else 0.0
+                    total += self.local_time(nxt.lo, nxt.hi, level, outer, nxt.scale)
+                scored.append((total, -k, k))
+            best = min(scored)[2] if scored else node.scale
+            for run in node.runs:
+                out[run] = best
+        return out
+
+    def uniform(self, runs: list[tuple[int, int]], scale: int) -> list[int]:
+        """Scale ``scale`` for every run, or the next smaller feasible one where it is infeasible."""
+        out = []
+        for lo, hi in runs:
+            k = scale
+            while k < len(self.scales) - 1 and (self.cap(lo, hi, k) <= 0.0 or self.scales[k] == 0.0):
+                k += 1
+            out.append(k)
+        return out
+
+    # -- realization ----------------------------------------------------------------------------
+    def realize(self, nodes: list[_Node]):
+        """(pieces, segments) of s(t) for settled plateaus."""
+        pieces = []
+        for node in nodes:
+            left, right = self._neighbours(node)
             c = node.level
-            s0, s1 = self.s_list[node.lo], self.s_list[node.hi]
+            A, J = self.limits(node.scale)
+            s0, s1 = self.s[node.lo], self.s[node.hi]
             position = s0
             if left < c:
-                L, A, J = self.transition(s0, left, c, True)
-                A_used, J_used = min(A_used, A), min(J_used, J)
-                for duration, coef in Transition(left, c, A, J, self.shape, s0).pieces():
-                    pieces.append((duration, coef, "accel", A, J))
-                position = s0 + L
-            decel = None
+                tr = Transition(left, c, A, J, self.shape, s0)
+                pieces += [(d, coef, "accel", A, J) for d, coef in tr.pieces()]
+                position = s0 + tr.length
+            end_cruise = s1
             if right < c:
-                L, A, J = self.transition(s1, right, c, False)
-                A_used, J_used = min(A_used, A), min(J_used, J)
-                decel = (s1 - L, A, J)
-                end_cruise = s1 - L
-            else:
-                end_cruise = s1
+                decel = Transition(c, right, A, J, self.shape, 0.0)
+                end_cruise = max(s1 - decel.length, position)
             if end_cruise > position:
                 coef = np.zeros(6)
                 coef[0], coef[1] = position, c
                 pieces.append(((end_cruise - position) / c, coef, "cruise", 0.0, 0.0))
-            if decel is not None:
-                start, A, J = decel
-                for duration, coef in Transition(c, right, A, J, self.shape, max(start, position)).pieces():
-                    pieces.append((duration, coef, "decel", A, J))
-        return self._chain(pieces), A_used, J_used
-
-    def _chain(self, pieces):
-        """Start every piece where the previous one ends (so s is continuous and monotone to
-        rounding) and group consecutive phases into segments."""
-        out, segments = [], []
-        t = 0.0
-        previous_end = 0.0
-        current = None
-        for duration, coef, kind, A, J in pieces:
-            coef = coef.copy()
-            coef[0] = previous_end
-            powers = duration ** np.arange(6)
-            end_s = float(coef @ powers)
-            end_f = float((np.arange(1, 6) * coef[1:]) @ powers[:5])
-            out.append((duration, coef))
-            t_end = t + duration
-            if current is not None and current["kind"] == kind and kind != "cruise" and current["A"] == A \
-                    and current["J"] == J and current["open"]:
-                current.update(t1=t_end, s1=end_s, f1=end_f)
-            else:
-                if current is not None:
-                    segments.append(current)
-                current = dict(kind=kind, t0=t, t1=t_end, s0=previous_end, s1=end_s, f0=float(coef[1]),
-                               f1=end_f, A=A, J=J, open=True)
-            # A transition is closed once its acceleration is back to zero.
-            if kind != "cruise":
-                end_a = float((np.arange(2, 6) * np.arange(1, 5) * coef[2:]) @ powers[:4])
-                current["open"] = abs(end_a) > 1e-9 * max(A, 1.0)
-            t = t_end
-            previous_end = end_s
-        if current is not None:
-            segments.append(current)
-        table = [Segment(**{k: v for k, v in seg.items() if k != "open"}) for seg in segments]
-        return out, table
+            if right < c:
+                pieces += [(d, coef, "decel", A, J) for d, coef in decel.pieces()]
+        return _chain(pieces)
 
 
-def _partition(cells: np.ndarray, ratio: float) -> list[tuple[int, int, float]]:
-    """Greedy runs of cells whose max / min stays below ``ratio``: (lo, hi, min) point indices."""
+def _chain(pieces):
+    """Start every piece where the previous one ends (s continuous and monotone to rounding) and
+    group the phases of each transition into one segment."""
+    out, segments = [], []
+    t, previous_end = 0.0, 0.0
+    current = None
+    for duration, coef, kind, A, J in pieces:
+        coef = coef.copy()
+        coef[0] = previous_end
+        powers = duration ** np.arange(6)
+        end_s = float(coef @ powers)
+        end_f = float((np.arange(1, 6) * coef[1:]) @ powers[:5])
+        end_a = float((np.arange(2, 6) * np.arange(1, 5) * coef[2:]) @ powers[:4])
+        out.append((duration, coef))
+        if current is not None and current["open"] and current["kind"] == kind:
+            current.update(t1=t + duration, s1=end_s, f1=end_f)
+        else:
+            if current is not None:
+                segments.append(current)
+            current = dict(kind=kind, t0=t, t1=t + duration, s0=previous_end, s1=end_s, f0=float(coef[1]),
+                           f1=end_f, A=A, J=J)
+        # A transition is complete once its acceleration is back to zero.
+        current["open"] = kind != "cruise" and abs(end_a) > 1e-9 * max(A, 1.0)
+        t += duration
+        previous_end = end_s
+    if current is not None:
+        segments.append(current)
+    return out, [Segment(**{k: v for k, v in seg.items() if k != "open"}) for seg in segments]
+
+
+def _partition(cells: np.ndarray, ratio: float) -> list[tuple[int, int]]:
+    """Greedy runs of cells whose max / min stays below ``ratio``, as (lo, hi) point indices."""
     runs = []
     start = 0
-    lo = hi = float(cells[0])
     values = cells.tolist()
+    lo = hi = values[0]
     for i in range(1, len(values)):
         v = values[i]
         new_lo, new_hi = min(lo, v), max(hi, v)
         if new_hi > ratio * new_lo:
-            runs.append((start, i, lo))
+            runs.append((start, i))
             start, lo, hi = i, v, v
         else:
             lo, hi = new_lo, new_hi
-    runs.append((start, len(values), lo))
+    runs.append((start, len(values)))
     return runs
 
 
@@ -365,8 +433,7 @@ class FeedScheduler:
     def __post_init__(self):
         if self.profile not in SHAPES:
             raise InputError(f"profile must be one of {SHAPES}, got {self.profile!r}")
-        ratios = self.ratios
-        for r in ratios:
+        for r in self.ratios:
             if isinstance(r, bool) or not isinstance(r, (int, float)) or not math.isfinite(r) or r <= 1.0:
                 raise InputError(f"level_ratio must be finite and > 1, got {r!r}")
 
@@ -388,29 +455,56 @@ class FeedScheduler:
         if S / float(curve.feed.max()) / curve.Ts > MAX_SAMPLES:
             raise InputError(f"the feed limits ({curve.feed.max():.3g} mm/s at best) are too small to move: "
                              f"{S:g} mm would take more than {MAX_SAMPLES:.0e} samples of {curve.Ts:g} s")
-        cells = np.minimum(curve.feed[:-1], curve.feed[1:])
-        best = None
-        candidates = {}
+        positive = [k for k, x in enumerate(curve.scales) if x > 0.0]
+        usable = np.any(curve.ladder[positive] > 0.0, axis=0)
+        if not usable.all():
+            i = int(np.argmin(usable))
+            raise InputError(f"no transition scale in {curve.scales} keeps the drives within their limits at "
+                             f"s = {curve.s[i]:.6g} mm; add smaller scales")
+        envelope = np.minimum(curve.feed[:-1], curve.feed[1:])
+        best, candidates = None, {}
         for ratio in self.ratios:
+            runs = _partition(envelope, ratio)
             plan = _Plan(curve, self.profile)
-            nodes = plan.level(_partition(cells, ratio))
-            (pieces, segments), A_used, J_used = plan.realize(nodes)
-            duration = sum(d for d, _ in pieces)
+            trials = []
+
+            def attempt(scales):
+                nodes = plan.level(runs, scales)
+                pieces, segments = plan.realize(nodes)
+                trials.append((sum(d for d, _ in pieces), len(trials), nodes, pieces, segments))
+                return nodes
+
+            # Start from the best uniform scale, then let each plateau re-pick its own.
+            uniform = [plan.uniform(runs, k) for k in positive]
+            for scales in uniform:
+                attempt(scales)
+            start = min(trials, key=lambda x: x[:2])
+            scales, nodes = uniform[start[1]], start[2]
+            seen = {tuple(scales)}
+            for _ in range(SCALE_ROUNDS):
+                scales = plan.rescale(nodes, len(runs))
+                if tuple(scales) in seen:
+                    break
+                seen.add(tuple(scales))
+                nodes = attempt(scales)
+            duration, _, nodes, pieces, segments = min(trials, key=lambda x: x[:2])
             candidates[ratio] = duration
             if best is None or duration < best[0]:
-                best = (duration, ratio, plan, nodes, pieces, segments, A_used, J_used)
-        duration, ratio, plan, nodes, pieces, segments, A_used, J_used = best
+                best = (duration, ratio, plan, nodes, pieces, segments)
+        duration, ratio, plan, nodes, pieces, segments = best
         if duration / curve.Ts > MAX_SAMPLES:
             raise InputError(f"V_max / the feed limits are too small to move: the schedule takes {duration:.3g} s, "
                              f"more than {MAX_SAMPLES:.0e} samples of {curve.Ts:g} s")
         profile = profile_from_pieces(pieces, S, self.profile, segments)
-        plateaus = tuple(Plateau(float(curve.s[n.lo]), float(curve.s[n.hi]), n.level) for n in nodes)
-        reduced = A_used < curve.A_max or J_used < curve.J_max
-        status = ScheduleStatus.REDUCED_LIMITS if reduced else ScheduleStatus.OK
-        message = (f"{len(plateaus)} plateaus, {duration:.4f} s over {S:.4f} mm"
-                   + (f"; transitions reduced to A >= {A_used:.4g}, J >= {J_used:.4g} where the drives need it"
-                      if reduced else ""))
+        plateaus = tuple(Plateau(curve.s[n.lo].item(), curve.s[n.hi].item(), n.level, curve.scales[n.scale])
+                         for n in nodes)
+        limited = bool(np.any(curve.nominal <= 0.0)) or 1.0 not in curve.scales
+        status = ScheduleStatus.LIMITED_BY_DRIVES if limited else ScheduleStatus.OK
+        moving = [seg for seg in segments if seg.kind != "cruise"]
+        message = f"{len(plateaus)} plateaus, {len(moving)} transitions, {duration:.4f} s over {S:.4f} mm"
+        if limited:
+            message += (f"; the drives cannot follow A_max = {curve.A_max:g}, J_max = {curve.J_max:g} everywhere, "
+                        f"transitions down to A = {min(seg.A for seg in moving):.4g}, J = {min(seg.J for seg in moving):.4g}")
         return ScheduleResult(status=status, profile=profile, curve=curve, plateaus=plateaus, level_ratio=ratio,
                               backtracks=plan.backtracks, merges=plan.merges,
-                              compute_time=time.perf_counter() - started, message=message,
-                              candidates=candidates)
+                              compute_time=time.perf_counter() - started, message=message, candidates=candidates)
