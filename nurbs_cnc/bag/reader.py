@@ -49,13 +49,13 @@ class BagReader:
 
     def __init__(self, path: Path | str):
         self.bag_dir, self.mcap_path = find_mcap(path)
-        self._stream = open(self.mcap_path, "rb")
         self._scan: ScanResult | None = None
         self._summary = None
-        try:
-            self._summary = SeekingReader(self._stream).get_summary()
-        except Exception:  # noqa: BLE001 - no footer / garbage at the end: read it sequentially
-            self._summary = None
+        with open(self.mcap_path, "rb") as stream:
+            try:
+                self._summary = SeekingReader(stream).get_summary()
+            except Exception:  # noqa: BLE001 - no footer / garbage at the end: read it sequentially
+                self._summary = None
         if self._summary is None:
             self._scan = scan(self.mcap_path)
         self.complete = self._summary is not None
@@ -131,9 +131,7 @@ class BagReader:
                 raise InputError(f"{self.bag_dir}: no topic {sorted(unknown)} in the bag; "
                                  f"topics: {sorted(self.topics)}")
         if self.complete:
-            source = ((channel, message) for _, channel, message in SeekingReader(self._stream).iter_messages(
-                topics=None if wanted is None else sorted(wanted), log_time_order=True,
-                starting_at=start_ns, ending_before=end_ns))
+            source = self._indexed_messages(wanted, start_ns, end_ns)
         else:
             source = iter_scanned_messages(self.mcap_path)
         for channel, message in source:
@@ -145,8 +143,17 @@ class BagReader:
             yield BagMessage(channel.topic, message.data, message.log_time, message.publish_time,
                              message.sequence)
 
+    def _indexed_messages(self, wanted, start_ns, end_ns):
+        # A stream of its own: several iterations may be open at once.
+        with open(self.mcap_path, "rb") as stream:
+            reader = SeekingReader(stream)
+            for _, channel, message in reader.iter_messages(
+                    topics=None if wanted is None else sorted(wanted), log_time_order=True,
+                    starting_at=start_ns, ending_before=end_ns):
+                yield channel, message
+
     def close(self) -> None:
-        self._stream.close()
+        """Nothing stays open between calls; kept for the context-manager protocol."""
 
     def __enter__(self) -> "BagReader":
         return self

@@ -1,0 +1,280 @@
+"""Bag recorder node: records serialized messages to a rosbag2-compatible MCAP bag.
+
+Run::
+
+    python -m nurbs_cnc.ros.nodes.bag_recorder --ros-args -p output:=bags/run1 -p all:=true
+
+Parameters:
+
+=================  ===========  =============================================================
+output             string       bag directory to create (default ``rosbag2_YYYY_MM_DD-HH_MM_SS``)
+topics             string[]     topics to record (recorded once they appear)
+all                bool         record every topic that appears (like ``ros2 bag record -a``)
+exclude            string       regular expression of topics not to record with ``all``
+include_hidden     bool         with ``all``, also record hidden topics (a ``_`` name part)
+compression        string       chunk compression: none, zstd, lz4 (default none)
+chunk_size         int          uncompressed chunk size [B] (default 786432, as rosbag2)
+chunk_interval     double       close a chunk after this many seconds (default 1.0): bounds
+                                what a SIGKILL loses (``nurbs-cnc bag recover`` reads the rest)
+discovery_period   double       seconds between looks for new topics (default 0.1)
+qos_depth          int          history depth of the subscriptions (default 1000)
+fsync              bool         fsync each chunk (default false)
+=================  ===========  =============================================================
+
+Each topic is subscribed with the QoS its publishers offer (reliable only if all are,
+transient_local only if all are, so latched topics are recorded), with a keep-last
+``qos_depth`` history so that a recorder falling behind catches up instead of losing messages
+(with reliable publishers). Log time is the DDS reception time of each message, publish time
+its source timestamp. SIGINT or SIGTERM finishes the bag (summary, metadata.yaml).
+
+The receive loop waits on all subscriptions at once and drains every ready one completely
+before waiting again; this sustains several times the message rate of an rclpy executor with
+one callback per message (see test/benchmarks/bench_bag.py).
+"""
+from __future__ import annotations
+
+import re
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from nurbs_cnc.bag.metadata import BagMetadata
+from nurbs_cnc.bag.qos import adapt_request_to_offers
+from nurbs_cnc.bag.writer import DEFAULT_CHUNK_SIZE, BagWriter, TopicInfo, WriterOptions
+from nurbs_cnc.core.errors import InputError, NurbsCncError
+
+NODE_NAME = "bag_recorder"
+
+
+@dataclass(frozen=True)
+class RecorderOptions:
+    """The recorder's parameters (see the module docstring); times in seconds."""
+
+    output: Path
+    topics: tuple[str, ...] = ()
+    all: bool = False
+    exclude: str = ""
+    include_hidden: bool = False
+    compression: str = "none"
+    chunk_size: int = DEFAULT_CHUNK_SIZE
+    chunk_interval: float = 1.0
+    discovery_period: float = 0.1
+    qos_depth: int = 1000
+    fsync: bool = False
+
+    def __post_init__(self):
+        if not self.all and not self.topics:
+            raise InputError("nothing to record: give topics:=[...] or all:=true")
+        for topic in self.topics:
+            if not topic.startswith("/"):
+                raise InputError(f"topic {topic!r} must be fully qualified (start with '/')")
+        if not self.discovery_period > 0:
+            raise InputError(f"discovery_period must be > 0 s, got {self.discovery_period}")
+        try:
+            re.compile(self.exclude)
+        except re.error as error:
+            raise InputError(f"exclude is not a regular expression: {error}") from None
+
+    def writer_options(self) -> WriterOptions:
+        return WriterOptions(compression=self.compression, chunk_size=self.chunk_size,
+                             chunk_interval=self.chunk_interval if self.chunk_interval > 0 else None,
+                             fsync=self.fsync)
+
+
+def options_from_parameters(node) -> RecorderOptions:
+    """Declare the node's parameters and read them into :class:`RecorderOptions`."""
+    from rclpy.exceptions import ParameterUninitializedException
+    from rclpy.parameter import Parameter
+
+    defaults = dict(output="", all=False, exclude="", include_hidden=False, compression="none",
+                    chunk_size=DEFAULT_CHUNK_SIZE, chunk_interval=1.0, discovery_period=0.1,
+                    qos_depth=1000, fsync=False)
+    values = {name: node.declare_parameter(name, value).value for name, value in defaults.items()}
+    node.declare_parameter("topics", Parameter.Type.STRING_ARRAY)
+    try:
+        topics = tuple(node.get_parameter("topics").value or ())
+    except ParameterUninitializedException:
+        topics = ()
+    output = values.pop("output") or time.strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
+    return RecorderOptions(output=Path(output), topics=tuple(t if t.startswith("/") else "/" + t for t in topics),
+                           **values)
+
+
+def _type_hash_text(endpoint) -> str:
+    type_hash = getattr(endpoint, "topic_type_hash", None)
+    if type_hash is None or getattr(type_hash, "version", -1) < 1:
+        return ""
+    return f"RIHS{type_hash.version:02d}_{bytes(type_hash.value).hex()}"
+
+
+class BagRecorder:
+    """Subscribes (serialized) to the selected topics of ``node``'s graph and writes them.
+
+    Call :meth:`discover` now and then (new topics) and :meth:`spin_once` in a loop; :meth:`close`
+    finishes the bag. Not thread safe: one thread drives it.
+    """
+
+    def __init__(self, node, options: RecorderOptions, writer: BagWriter | None = None):
+        from rclpy.impl.implementation_singleton import rclpy_implementation
+
+        self.node = node
+        self.options = options
+        self.writer = writer or BagWriter(options.output, options.writer_options())
+        self._rclpy = rclpy_implementation
+        self._exclude = re.compile(options.exclude) if options.exclude else None
+        self._subscriptions: list = []
+        self._topic_of: dict[int, str] = {}
+        self._skipped: set[str] = set()
+        self._wait_set = None
+        self.received = 0
+
+    # -- topics ---------------------------------------------------------------------------
+    def _wanted(self, name: str) -> bool:
+        if self.options.topics and name in self.options.topics:
+            return True
+        if not self.options.all:
+            return False
+        if self._exclude is not None and self._exclude.search(name):
+            return False
+        if not self.options.include_hidden and any(part.startswith("_") for part in name.split("/")):
+            return False
+        return True
+
+    def discover(self) -> list[str]:
+        """Subscribe to selected topics that appeared since the last call; returns them."""
+        from nurbs_cnc.ros.bag_player import message_class, qos_from_rclpy, qos_to_rclpy
+
+        added = []
+        for name, types in self.node.get_topic_names_and_types():
+            if name in self._skipped or self.writer.has_topic(name) or not self._wanted(name):
+                continue
+            if len(types) != 1:
+                self._skip(name, f"it has {len(types)} types {types}")
+                continue
+            endpoints = self.node.get_publishers_info_by_topic(name)
+            if not endpoints:
+                continue  # only subscribers so far: wait for a publisher to learn its QoS
+            try:
+                cls = message_class(types[0])
+                offers = [qos_from_rclpy(e.qos_profile) for e in endpoints]
+                self.writer.add_topic(TopicInfo(name=name, type=types[0], offered_qos_profiles=offers,
+                                                type_description_hash=_type_hash_text(endpoints[0])))
+            except InputError as error:
+                self._skip(name, str(error))
+                continue
+            request = adapt_request_to_offers(offers, self.options.qos_depth)
+            subscription = self.node.create_subscription(cls, name, lambda _: None,
+                                                         qos_to_rclpy(request), raw=True)
+            self._subscriptions.append(subscription)
+            self._topic_of[subscription.handle.pointer] = name
+            self._wait_set = None
+            added.append(name)
+            self.node.get_logger().info(
+                f"recording {name} [{types[0]}] ({request.reliability}, {request.durability}, "
+                f"depth {request.depth})")
+        return added
+
+    def _skip(self, name: str, why: str) -> None:
+        self._skipped.add(name)
+        self.node.get_logger().warning(f"not recording {name}: {why}")
+
+    # -- messages -------------------------------------------------------------------------
+    def spin_once(self, timeout_s: float) -> int:
+        """Wait up to ``timeout_s`` for messages; write every one that is ready. Returns the count."""
+        if not self._subscriptions:
+            time.sleep(timeout_s)
+            return 0
+        if self._wait_set is None:
+            self._wait_set = self._rclpy.WaitSet(len(self._subscriptions), 0, 0, 0, 0, 0,
+                                                 self.node.context.handle)
+        wait_set = self._wait_set
+        wait_set.clear_entities()
+        for subscription in self._subscriptions:
+            wait_set.add_subscription(subscription.handle)
+        wait_set.wait(int(timeout_s * 1e9))
+        ready = set(wait_set.get_ready_entities("subscription"))
+        written = 0
+        for subscription in self._subscriptions:
+            if subscription.handle.pointer in ready:
+                written += self._drain(subscription)
+        return written
+
+    def drain_all(self) -> int:
+        """Write whatever every subscription holds right now (before closing)."""
+        return sum(self._drain(s) for s in self._subscriptions)
+
+    def _drain(self, subscription) -> int:
+        topic = self._topic_of[subscription.handle.pointer]
+        take = subscription.handle.take_message
+        msg_type = subscription.msg_type
+        write = self.writer.write
+        count = 0
+        while True:
+            taken = take(msg_type, True)
+            if taken is None:
+                break
+            data, info = taken
+            log_time = info.get("received_timestamp") or time.time_ns()
+            write(topic, data, log_time, info.get("source_timestamp") or log_time,
+                  info.get("publication_sequence_number") or 0)
+            count += 1
+        self.received += count
+        return count
+
+    def close(self) -> BagMetadata:
+        return self.writer.close()
+
+
+def record(node, options: RecorderOptions, stop: threading.Event) -> BagMetadata:
+    """Record until ``stop`` is set, then finish the bag."""
+    recorder = BagRecorder(node, options)
+    logger = node.get_logger()
+    logger.info(f"recording to {recorder.writer.path}")
+    try:
+        period_ns = int(options.discovery_period * 1e9)
+        next_discovery = time.monotonic_ns()
+        timeout = min(options.discovery_period, options.chunk_interval if options.chunk_interval > 0 else 1.0, 0.1)
+        while not stop.is_set():
+            now = time.monotonic_ns()
+            if now >= next_discovery:
+                recorder.discover()
+                next_discovery = now + period_ns
+            recorder.spin_once(timeout)
+            recorder.writer.flush_if_older_than(time.time_ns())
+        recorder.drain_all()
+    finally:
+        metadata = recorder.close()
+    logger.info(f"wrote {metadata.message_count} messages on {len(metadata.topics_with_message_count)} "
+                f"topics to {recorder.writer.path}")
+    return metadata
+
+
+def main(argv: list[str] | None = None) -> int:
+    from nurbs_cnc.ros import environment
+
+    argv = sys.argv if argv is None else argv
+    if any(a in ("-h", "--help") for a in argv[1:argv.index("--ros-args") if "--ros-args" in argv else None]):
+        print(__doc__)
+        return 0
+    rclpy = environment.init(args=argv)
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    node = rclpy.create_node(NODE_NAME, enable_rosout=False)
+    try:
+        options = options_from_parameters(node)
+        record(node, options, stop)
+        return 0
+    except NurbsCncError as error:
+        node.get_logger().error(str(error))
+        return 2
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
