@@ -8,9 +8,9 @@ Conventions of the interface contract:
 """
 from __future__ import annotations
 
-import math
-
 from builtin_interfaces.msg import Time
+
+from nurbs_cnc.core.kinematics.quaternion import axis_from_quaternion, quaternion_from_axis
 
 NANOSECONDS = 1_000_000_000
 
@@ -35,22 +35,6 @@ def step_index(time_msg, sample_time_ns: int) -> int:
     if rest:
         raise ValueError(f"stamp {t} ns is not a multiple of the sample time {sample_time_ns} ns")
     return k
-
-
-def quaternion_from_axis(ax: float, ay: float, az: float) -> tuple[float, float, float, float]:
-    """(x, y, z, w) of the minimal rotation taking +z to the unit vector (ax, ay, az)."""
-    horizontal = ax * ax + ay * ay
-    # q ~ (z x a, 1 + z.a); near a = -z, 1 + az cancels: use (1 + az) = (ax^2 + ay^2) / (1 - az)
-    w = 1.0 + az if az >= 0.0 else horizontal / (1.0 - az)
-    if horizontal == 0.0 and w == 0.0:  # exactly -z: a half turn about x
-        return (1.0, 0.0, 0.0, 0.0)
-    norm = math.sqrt(horizontal + w * w)
-    return (-ay / norm, ax / norm, 0.0, w / norm)
-
-
-def axis_from_quaternion(x: float, y: float, z: float, w: float) -> tuple[float, float, float]:
-    """The z-axis of the rotation (x, y, z, w): third column of its matrix."""
-    return (2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y))
 
 
 def set_pose(pose, position, axis) -> None:

@@ -7,6 +7,7 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose
 
 from nurbs_cnc.ros import convert
+from nurbs_cnc.core.kinematics import quaternion
 
 
 def _random_axes(n, seed=1):
@@ -33,7 +34,7 @@ def test_quaternion_is_the_rotation_matrix_whose_z_column_is_the_axis():
     from scipy.spatial.transform import Rotation
 
     for axis in _random_axes(50, seed=3):
-        q = convert.quaternion_from_axis(*axis)
+        q = quaternion.quaternion_from_axis(*axis)
         matrix = Rotation.from_quat(q).as_matrix()
         np.testing.assert_allclose(matrix[:, 2], axis, atol=1e-14)
         # minimal rotation: the rotation axis is horizontal (no twist about the tool axis)
