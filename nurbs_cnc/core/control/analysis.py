@@ -6,6 +6,7 @@ Transfer functions are (num, den) in descending powers of z.
 """
 from __future__ import annotations
 
+import cmath
 import math
 from dataclasses import dataclass
 
@@ -27,8 +28,19 @@ class UnstableDesignError(InputError):
         self.analysis = analysis
 
 
-def frequency_response(num, den, omega, sample_time: float) -> np.ndarray:
-    """H(e^{j w Ts}) for w [rad/s] (any shape)."""
+def _horner(coefficients, z: complex) -> complex:
+    acc = 0j
+    for c in coefficients:
+        acc = acc * z + c
+    return acc
+
+
+def frequency_response(num, den, omega, sample_time: float):
+    """H(e^{j w Ts}) for w [rad/s] (any shape; a scalar w gives a Python complex)."""
+    if np.ndim(omega) == 0:
+        # root finders call this one frequency at a time: plain Horner beats numpy's overhead
+        z = cmath.exp(1j * float(omega) * sample_time)
+        return _horner(num, z) / _horner(den, z)
     z = np.exp(1j * np.asarray(omega, dtype=float) * sample_time)
     return np.polyval(num, z) / np.polyval(den, z)
 
@@ -58,12 +70,13 @@ def _grid(sample_time: float, points: int = 4000) -> np.ndarray:
 def crossovers(num, den, sample_time: float) -> np.ndarray:
     """All gain crossover frequencies |L| = 1 [rad/s] below Nyquist, ascending."""
     def log_mag(w):
-        return float(np.log(np.abs(frequency_response(num, den, w, sample_time))))
+        return math.log(abs(frequency_response(num, den, w, sample_time)))
 
     w = _grid(sample_time)
     lm = np.log(np.abs(frequency_response(num, den, w, sample_time)))
     idx = np.nonzero(np.sign(lm[:-1]) != np.sign(lm[1:]))[0]
-    return np.array([brentq(log_mag, w[i], w[i + 1], xtol=1e-12, rtol=1e-14) for i in idx])
+    return np.array([brentq(log_mag, w[i], w[i + 1], xtol=1e-12, rtol=1e-14) for i in idx
+                     if log_mag(w[i]) * log_mag(w[i + 1]) <= 0.0])
 
 
 def bandwidth(num, den, sample_time: float, drop_db: float = -3.0) -> float:
@@ -74,15 +87,15 @@ def bandwidth(num, den, sample_time: float, drop_db: float = -3.0) -> float:
     level = dc * 10.0 ** (drop_db / 20.0)
 
     def excess(w):
-        return float(np.abs(frequency_response(num, den, w, sample_time)) - level)
+        return abs(frequency_response(num, den, w, sample_time)) - level
 
     w = _grid(sample_time)
     below = np.nonzero(np.abs(frequency_response(num, den, w, sample_time)) < level)[0]
     if below.size == 0:
         return math.inf
     i = below[0]
-    if i == 0:
-        return float(w[0])
+    if i == 0 or excess(w[i - 1]) * excess(w[i]) > 0.0:
+        return float(w[i])
     return float(brentq(excess, w[i - 1], w[i], xtol=1e-12, rtol=1e-14))
 
 
@@ -129,9 +142,14 @@ def _gain_margin(num, den, sample_time: float) -> float:
     im = h.imag
     idx = np.nonzero((np.sign(im[:-1]) != np.sign(im[1:])) & (h.real[:-1] < 0.0))[0]
     margins = []
+
+    def imag(x):
+        return frequency_response(num, den, x, sample_time).imag
+
     for i in idx:
-        wi = brentq(lambda x: float(frequency_response(num, den, x, sample_time).imag), w[i], w[i + 1],
-                    xtol=1e-12)
+        if imag(w[i]) * imag(w[i + 1]) > 0.0:   # a sign flip of rounding noise, not a crossing
+            continue
+        wi = brentq(imag, w[i], w[i + 1], xtol=1e-12)
         margins.append(1.0 / abs(frequency_response(num, den, wi, sample_time)))
     if not margins:
         return math.inf

@@ -26,7 +26,7 @@ class ClosedLoopResult:
 
     ``positions``/``velocities`` are the true axis states at t_k, ``measured`` the encoder,
     ``efforts`` the DAC output held over [t_k, t_k+1) [V], ``tracking_error`` = reference -
-    positions, ``saturated`` where the DAC clipped. ``status`` is 'ok' or 'saturated'.
+    positions, ``saturated`` where the controller's demand exceeded the DAC range. ``status`` is 'ok' or 'saturated'.
     """
 
     axis_names: tuple[str, ...]
@@ -136,7 +136,7 @@ def simulate(plants: Mapping[str, DrivePlant] | Sequence[DrivePlant],
             effort = ctrl.step((rj[k], vj[k], aj[k]), meas)
             meas = plant.step(effort, dj[k])
             uj.append(plant.last_effort)
-            sj.append(plant.saturated)
+            sj.append(ctrl.saturated or plant.saturated)   # the controller clips to the DAC range itself
         q[:, j], v[:, j], y[:, j], u[:, j], sat[:, j] = qj, vvj, yj, uj, sj
     return ClosedLoopResult(names, np.arange(shape[0]) * ts, ref, q, v, y, u, ref - q, sat,
                             "saturated" if sat.any() else "ok")

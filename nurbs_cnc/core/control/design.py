@@ -30,7 +30,7 @@ __all__ = ["LeadLagDesign", "LoopShapingDesign", "PolePlacementDesign", "design_
 ALPHA_MAX = 1.0e3
 # The lead is sized for this much more than the requested margin, so that the margin read back
 # at a numerically located crossover (python-control, analysis.py) never falls below the request.
-PM_GUARD_DEG = 1.0e-6
+PM_GUARD_DEG = 1.0e-4
 
 
 def _positive(value, name: str) -> float:
@@ -99,33 +99,34 @@ class PolePlacementDesign:
 
 
 # -- loop shaping --------------------------------------------------------------------------------
-def _unit_gain_loop(dynamics, ts, alpha, wc, ki, method):
-    """(|L|, phase margin [deg]) at w_c for K_c = 1."""
-    ctrl = LoopShaping(1.0, alpha, wc, ki, ts, discretization=method)
-    ln, ld = loop_tf(dynamics, ts, ctrl)
-    h = complex(frequency_response(ln, ld, wc, ts))
+def _unit_gain_loop(g_wc: complex, ts, alpha, wc, ki, method):
+    """(|L|, phase margin [deg]) at w_c for K_c = 1; ``g_wc`` is the plant's G(e^{j w_c Ts})."""
+    cn, cd = LoopShaping(1.0, alpha, wc, ki, ts, discretization=method).feedback_tf()
+    h = complex(frequency_response(cn, cd, wc, ts)) * g_wc
     pm = 180.0 + math.degrees(math.atan2(h.imag, h.real))
     return abs(h), (pm - 360.0 if pm > 180.0 else pm)
 
 
 def _loop_shaping_at(dynamics, ts, wc, pm_target, ki_ratio, alpha, method):
     ki = ki_ratio * wc
+    gn, gd = dynamics.transfer_function(ts)
+    g_wc = complex(frequency_response(gn, gd, wc, ts))
     if alpha is None:
         def shortfall(a):
-            return _unit_gain_loop(dynamics, ts, a, wc, ki, method)[1] - pm_target - PM_GUARD_DEG
+            return _unit_gain_loop(g_wc, ts, a, wc, ki, method)[1] - pm_target - PM_GUARD_DEG
 
         if shortfall(1.0) >= 0.0:
             alpha = 1.0
         else:
             if shortfall(ALPHA_MAX) < 0.0:
-                best = _unit_gain_loop(dynamics, ts, ALPHA_MAX, wc, ki, method)[1]
+                best = _unit_gain_loop(g_wc, ts, ALPHA_MAX, wc, ki, method)[1]
                 raise InputError(f"loop_shaping: a phase margin of {pm_target} deg is out of reach at "
                                  f"crossover {wc:.4g} rad/s (at most {best:.2f} deg with alpha = {ALPHA_MAX:g}); "
                                  "lower the crossover or the phase margin")
             alpha = brentq(shortfall, 1.0, ALPHA_MAX, xtol=1e-13, rtol=1e-15)
             while shortfall(alpha) < 0.0:   # land on the side that meets the margin
                 alpha = math.nextafter(alpha, math.inf)
-    mag, _ = _unit_gain_loop(dynamics, ts, alpha, wc, ki, method)
+    mag, _ = _unit_gain_loop(g_wc, ts, alpha, wc, ki, method)
     return 1.0 / mag, float(alpha), ki
 
 

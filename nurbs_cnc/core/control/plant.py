@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -105,12 +106,18 @@ class DriveDynamics:
 def zoh_matrices(dynamics: DriveDynamics, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Phi = e^{A dt}, Gamma = int_0^dt e^{A s} ds B from one exponential of the augmented
     matrix [[A, B], [0, 0]] (Van Loan); exact also for c = 0 and for a tiny c dt."""
-    a, b = dynamics.state_space()
+    phi, gamma = _zoh(dynamics.m, dynamics.c, float(dt))
+    return np.array(phi), np.array(gamma)
+
+
+@lru_cache(maxsize=256)
+def _zoh(m: float, c: float, dt: float):
     augmented = np.zeros((3, 3))
-    augmented[:2, :2] = a
-    augmented[:2, 2:] = b
+    augmented[0, 1] = 1.0
+    augmented[1, 1] = -c / m
+    augmented[1, 2] = 1.0 / m
     e = expm(augmented * dt)
-    return e[:2, :2].copy(), e[:2, 2].copy()
+    return tuple(map(tuple, e[:2, :2])), tuple(e[:2, 2])
 
 
 class DrivePlant:
