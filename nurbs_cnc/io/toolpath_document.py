@@ -1,0 +1,329 @@
+"""The versioned JSON toolpath document (``toolpath`` topic, CLI files).
+
+One document describes one fitted double-spline toolpath (Sec. 3.3): degree, knots, weights, the
+tool-tip and tool-axis-top control points, units, arc length and its (u, s) table (Sec. 3.5), and
+sections owned by other stages (fit report, feed correction polynomial) kept as opaque mappings.
+
+Schema, version 1::
+
+    {"format": "nurbs_cnc.toolpath", "version": 1, "units": {"length": "mm", "angle": "rad"},
+     "degree": p, "knots": [...], "weights": [...] | null,
+     "tool_tip": [[x, y, z], ...] (or [[x, y], ...] for 2-D),
+     "tool_axis_top": [[x, y, z], ...] | null, "tool_axis_length": H | null,
+     "closed": bool, "length": S | null,
+     "arc_length": {"eps": e, "u": [...], "s": [...], "span_s": [...]} | null,
+     "fit_report": {...} | null, "feed_correction": {...} | null,
+     "source": {"id": str, ...}, "extra": {}}
+
+Floats are written with ``repr`` (Python's json), so they round-trip bit for bit; NaN and
+infinity are rejected both ways. ``weights: null`` means all ones. ``span_s`` holds the cumulative
+length at every distinct knot.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from nurbs_cnc.core.errors import InputError
+from nurbs_cnc.core.geometry.arclength import ArcLengthTable, arc_length
+from nurbs_cnc.core.geometry.basis import distinct_knots
+from nurbs_cnc.core.geometry.double_spline import DoubleSpline
+from nurbs_cnc.core.geometry.nurbs import NurbsCurve
+
+__all__ = ["FORMAT", "VERSION", "UNITS", "ToolpathDocument"]
+
+FORMAT = "nurbs_cnc.toolpath"
+VERSION = 1
+UNITS = {"length": "mm", "angle": "rad"}
+_KEYS = ("format", "version", "units", "degree", "knots", "weights", "tool_tip", "tool_axis_top",
+         "tool_axis_length", "closed", "length", "arc_length", "fit_report", "feed_correction",
+         "source", "extra")
+
+
+def _nonfinite_path(value, path: str) -> str | None:
+    """Dotted path of the first NaN/inf float inside a JSON-like value, or None."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return path
+    if isinstance(value, Mapping):
+        for key, item in value.items():
+            found = _nonfinite_path(item, f"{path}.{key}")
+            if found:
+                return found
+    elif isinstance(value, (list, tuple)):
+        for i, item in enumerate(value):
+            found = _nonfinite_path(item, f"{path}[{i}]")
+            if found:
+                return found
+    return None
+
+
+def _plain(value):
+    """numpy scalars/arrays inside opaque sections -> JSON types (json's ``default`` hook)."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"{type(value).__name__} is not JSON serializable")
+
+
+def _opaque(value, name: str) -> dict | None:
+    if value is None:
+        return None
+    if not isinstance(value, Mapping):
+        raise InputError(f"toolpath document: {name} must be an object or null, got {type(value).__name__}")
+    try:
+        plain = json.loads(json.dumps(dict(value), default=_plain))
+    except (TypeError, ValueError) as error:
+        raise InputError(f"toolpath document: {name} is not JSON data: {error}") from None
+    bad = _nonfinite_path(dict(value), name)
+    if bad:
+        raise InputError(f"toolpath document: {bad} is not finite (NaN/inf cannot be written)")
+    return plain
+
+
+def _finite_number(value, name: str, minimum: float | None = None, strict: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InputError(f"toolpath document: {name} must be a number, got {value!r}")
+    x = float(value)
+    if not math.isfinite(x):
+        raise InputError(f"toolpath document: {name} = {x} is not finite")
+    if minimum is not None and (x <= minimum if strict else x < minimum):
+        raise InputError(f"toolpath document: {name} = {x!r} must be {'>' if strict else '>='} {minimum}")
+    return x
+
+
+@dataclass(frozen=True, eq=False)
+class ToolpathDocument:
+    """A fitted toolpath as data (see the module docstring for the JSON schema).
+
+    Arrays: ``knots`` (n + p + 2,), ``tool_tip`` (n + 1, 2 or 3) mm, ``weights`` (n + 1,) or None
+    (all ones), ``tool_axis_top`` (n + 1, 3) mm or None (3-axis path). ``tool_axis_length`` is
+    the offset H used to build the upper spline (Eq. 3.47), mm. Construction validates the whole
+    document (the splines are built once and cached), so a document that exists is usable.
+    """
+
+    degree: int
+    knots: np.ndarray
+    tool_tip: np.ndarray
+    weights: np.ndarray | None = None
+    tool_axis_top: np.ndarray | None = None
+    tool_axis_length: float | None = None
+    closed: bool = False
+    length: float | None = None
+    arc_length: ArcLengthTable | None = None
+    fit_report: dict | None = None
+    feed_correction: dict | None = None
+    source: dict = field(default_factory=lambda: {"id": "unnamed"})
+    extra: dict = field(default_factory=dict)
+    _spline: DoubleSpline = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        set_ = lambda name, value: object.__setattr__(self, name, value)  # noqa: E731
+        if isinstance(self.degree, bool) or not isinstance(self.degree, (int, np.integer)):
+            raise InputError(f"toolpath document: degree must be an integer, got {self.degree!r}")
+        try:
+            tip = NurbsCurve(self.tool_tip, self.knots, int(self.degree), self.weights)
+        except InputError as error:
+            raise InputError(f"toolpath document: tool_tip spline: {error}") from None
+        if tip.dimension not in (2, 3):
+            raise InputError(f"toolpath document: tool_tip points must be 2-D or 3-D, got {tip.dimension}-D")
+        top = None
+        if self.tool_axis_top is not None:
+            try:
+                top = NurbsCurve(self.tool_axis_top, tip.knots, tip.degree, tip.weights)
+            except InputError as error:
+                raise InputError(f"toolpath document: tool_axis_top spline: {error}") from None
+        try:
+            spline = DoubleSpline(tip, top)
+        except InputError as error:
+            raise InputError(f"toolpath document: {error}") from None
+        set_("degree", tip.degree)
+        set_("knots", tip.knots)
+        set_("tool_tip", tip.control_points)
+        set_("weights", tip.weights if tip.is_rational else None)
+        set_("tool_axis_top", None if top is None else top.control_points)
+        if self.tool_axis_length is not None:
+            set_("tool_axis_length", _finite_number(self.tool_axis_length, "tool_axis_length", 0.0, strict=True))
+        if not isinstance(self.closed, (bool, np.bool_)):
+            raise InputError(f"toolpath document: closed must be true or false, got {self.closed!r}")
+        set_("closed", bool(self.closed))
+        if self.arc_length is not None and not isinstance(self.arc_length, ArcLengthTable):
+            raise InputError("toolpath document: arc_length must be an ArcLengthTable or None")
+        if self.arc_length is not None:
+            breaks = distinct_knots(tip.knots)
+            if self.arc_length.span_u.shape != breaks.shape or np.any(self.arc_length.span_u != breaks):
+                raise InputError("toolpath document: arc_length spans do not match the distinct knots")
+        if self.length is not None:
+            set_("length", _finite_number(self.length, "length", 0.0))
+        elif self.arc_length is not None:
+            set_("length", self.arc_length.length)
+        set_("fit_report", _opaque(self.fit_report, "fit_report"))
+        set_("feed_correction", _opaque(self.feed_correction, "feed_correction"))
+        source = _opaque(self.source, "source")
+        if source is None or not isinstance(source.get("id"), str) or not source["id"]:
+            raise InputError(f"toolpath document: source must be an object with a non-empty string 'id', got {self.source!r}")
+        set_("source", source)
+        set_("extra", _opaque(self.extra if self.extra is not None else {}, "extra"))
+        set_("_spline", spline)
+
+    # -- the toolpath --------------------------------------------------------------------------
+    def spline(self) -> DoubleSpline:
+        """The tool-tip (and tool-axis-top) splines."""
+        return self._spline
+
+    @property
+    def domain(self) -> tuple[float, float]:
+        return self._spline.domain
+
+    @classmethod
+    def from_spline(cls, spline: DoubleSpline, *, source: Mapping | str, arc_length: ArcLengthTable | None = None,
+                    length: float | None = None, tool_axis_length: float | None = None, closed: bool = False,
+                    fit_report: Mapping | None = None, feed_correction: Mapping | None = None,
+                    extra: Mapping | None = None) -> "ToolpathDocument":
+        """Document of ``spline``; ``source`` is a mapping with an 'id' or just the id string.
+
+        The two splines must share their weights (the schema has one weights list).
+        """
+        if not isinstance(spline, DoubleSpline):
+            raise InputError(f"from_spline needs a DoubleSpline, got {type(spline).__name__}")
+        tip, top = spline.tool_tip, spline.tool_axis_top
+        if top is not None and np.any(top.weights != tip.weights):
+            raise InputError("toolpath document: tool_tip and tool_axis_top weights differ; "
+                             "the document stores one weights list")
+        return cls(degree=tip.degree, knots=tip.knots, tool_tip=tip.control_points,
+                   weights=tip.weights if tip.is_rational else None,
+                   tool_axis_top=None if top is None else top.control_points,
+                   tool_axis_length=tool_axis_length, closed=closed, length=length, arc_length=arc_length,
+                   fit_report=None if fit_report is None else dict(fit_report),
+                   feed_correction=None if feed_correction is None else dict(feed_correction),
+                   source={"id": source} if isinstance(source, str) else dict(source),
+                   extra={} if extra is None else dict(extra))
+
+    def with_arc_length(self, eps: float = 1e-8) -> "ToolpathDocument":
+        """A copy with the tool-tip arc length and its (u, s) table computed at ``eps`` (Sec. 3.5)."""
+        table = arc_length(self._spline.tool_tip, eps)
+        return dataclasses.replace(self, arc_length=table, length=table.length)
+
+    # -- JSON ----------------------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        return {
+            "format": FORMAT,
+            "version": VERSION,
+            "units": dict(UNITS),
+            "degree": self.degree,
+            "knots": self.knots.tolist(),
+            "weights": None if self.weights is None else self.weights.tolist(),
+            "tool_tip": self.tool_tip.tolist(),
+            "tool_axis_top": None if self.tool_axis_top is None else self.tool_axis_top.tolist(),
+            "tool_axis_length": self.tool_axis_length,
+            "closed": self.closed,
+            "length": self.length,
+            "arc_length": None if self.arc_length is None else self.arc_length.to_dict(),
+            "fit_report": self.fit_report,
+            "feed_correction": self.feed_correction,
+            "source": self.source,
+            "extra": self.extra,
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping) -> "ToolpathDocument":
+        if not isinstance(data, Mapping):
+            raise InputError(f"toolpath document must be a JSON object, got {type(data).__name__}")
+        if data.get("format") != FORMAT:
+            raise InputError(f"not a toolpath document: format = {data.get('format')!r}, expected {FORMAT!r}")
+        version = data.get("version")
+        if version != VERSION or isinstance(version, bool):
+            raise InputError(f"unsupported toolpath document version {version!r}; this nurbs_cnc reads version {VERSION}")
+        unknown = sorted(set(data) - set(_KEYS))
+        if unknown:
+            raise InputError(f"toolpath document: unknown key(s) {', '.join(map(repr, unknown))}; "
+                             f"put extensions under 'extra'")
+        units = data.get("units", UNITS)
+        if units != UNITS:
+            raise InputError(f"toolpath document: units {units!r} are not supported; expected {UNITS!r}")
+        for key in ("degree", "knots", "tool_tip"):
+            if key not in data:
+                raise InputError(f"toolpath document: missing required key {key!r}")
+        table = data.get("arc_length")
+        if table is not None:
+            if not isinstance(table, Mapping):
+                raise InputError("toolpath document: arc_length must be an object or null")
+            try:
+                breaks = distinct_knots(np.asarray(data["knots"], dtype=float))
+            except (TypeError, ValueError):
+                raise InputError("toolpath document: knots must be a list of numbers") from None
+            table = ArcLengthTable.from_dict(table, breaks)
+        length = data.get("length")
+        if length is not None:
+            length = _finite_number(length, "length", 0.0)
+        return cls(degree=data["degree"], knots=data["knots"], tool_tip=data["tool_tip"],
+                   weights=data.get("weights"), tool_axis_top=data.get("tool_axis_top"),
+                   tool_axis_length=data.get("tool_axis_length"), closed=data.get("closed", False),
+                   length=length, arc_length=table, fit_report=data.get("fit_report"),
+                   feed_correction=data.get("feed_correction"), source=data.get("source", {}),
+                   extra=data.get("extra") or {})
+
+    def to_json(self, indent: int | None = None) -> str:
+        """The document as JSON text (exact float round trip; NaN/inf never written)."""
+        try:
+            return json.dumps(self.to_dict(), allow_nan=False, indent=indent, default=_plain)
+        except ValueError as error:
+            where = _nonfinite_path(self.to_dict(), "document") or "a value"
+            raise InputError(f"toolpath document: {where} is not finite: {error}") from None
+
+    @classmethod
+    def from_json(cls, text: str | bytes) -> "ToolpathDocument":
+        def reject(constant):
+            raise InputError(f"toolpath document: {constant} is not valid (NaN/inf are rejected)")
+
+        try:
+            data = json.loads(text, parse_constant=reject)
+        except json.JSONDecodeError as error:
+            raise InputError(f"toolpath document is not valid JSON: {error}") from None
+        return cls.from_dict(data)
+
+    def to_file(self, path: str | os.PathLike) -> Path:
+        """Write atomically: a temporary file in the same directory, then rename over ``path``.
+
+        A failure (serialization, disk) leaves no partial file and any previous file intact.
+        """
+        text = self.to_json()
+        target = Path(path)
+        directory = target.parent if str(target.parent) else Path(".")
+        if not directory.is_dir():
+            raise InputError(f"cannot write {str(target)!r}: directory {str(directory)!r} does not exist")
+        fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{target.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8") as handle:
+                handle.write(text)
+                handle.flush()
+                os.fsync(handle.fileno())
+            os.replace(tmp, target)
+        except BaseException:
+            try:
+                os.unlink(tmp)
+            except FileNotFoundError:
+                pass
+            raise
+        return target
+
+    @classmethod
+    def from_file(cls, path: str | os.PathLike) -> "ToolpathDocument":
+        try:
+            text = Path(path).read_text(encoding="utf-8")
+        except FileNotFoundError:
+            raise InputError(f"toolpath file {str(path)!r} does not exist") from None
+        except (OSError, UnicodeDecodeError) as error:
+            raise InputError(f"cannot read toolpath file {str(path)!r}: {error}") from None
+        try:
+            return cls.from_json(text)
+        except InputError as error:
+            raise InputError(f"{path}: {error}") from None
