@@ -7,7 +7,6 @@ by axis; the numbers are the ones a lockstep run over all axes produces.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 

@@ -17,7 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from nurbs_cnc.core.control.analysis import LoopAnalysis, check_stability, frequency_response, loop_tf
+from nurbs_cnc.core.control.analysis import (LoopAnalysis, bandwidth, check_stability, closed_loop_tf,
+                                             frequency_response, loop_tf)
 from nurbs_cnc.core.control.lead_lag import LeadLag
 from nurbs_cnc.core.control.loop_shaping import LoopShaping
 from nurbs_cnc.core.control.plant import DriveDynamics
@@ -206,8 +207,6 @@ def design_pole_placement(dynamics: DriveDynamics, sample_time: float, *, natura
 # -- shared search -------------------------------------------------------------------------------
 def _solve_for_bandwidth(make, dynamics, ts, target, what: str) -> float:
     """The parameter w (crossover or w_n) whose loop has -3 dB bandwidth ``target`` [rad/s]."""
-    from nurbs_cnc.core.control.analysis import bandwidth, closed_loop_tf
-
     nyquist = math.pi / ts
     if not target < 0.5 * nyquist:
         raise InputError(f"bandwidth {target / (2 * math.pi):.4g} Hz is too close to Nyquist "

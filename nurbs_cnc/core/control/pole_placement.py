@@ -135,7 +135,8 @@ def desired_poles(natural_frequency: float, damping: float, sample_time: float) 
     """Roots of s^2 + 2 zeta w s + w^2 mapped by z = e^{s Ts} (Eq. 5.25-5.26), (2,) complex."""
     w, zeta = float(natural_frequency), float(damping)
     if not (math.isfinite(w) and w > 0.0):
-        raise InputError(f"pole_placement: natural frequency must be finite and > 0 [rad/s], got {natural_frequency!r}")
+        raise InputError("pole_placement: natural frequency must be finite and > 0 [rad/s], "
+                         f"got {natural_frequency!r}")
     if not (math.isfinite(zeta) and zeta > 0.0):
         raise InputError(f"pole_placement: damping ratio must be finite and > 0, got {damping!r}")
     s = np.roots([1.0, 2.0 * zeta * w, w * w]).astype(complex)
@@ -186,7 +187,8 @@ def design_rst(dynamics: DriveDynamics, sample_time: float, natural_frequency: f
     else:
         wo = 2.0 * natural_frequency if observer_frequency is None else float(observer_frequency)
         if not (math.isfinite(wo) and wo > 0.0):
-            raise InputError(f"pole_placement: observer frequency must be finite and > 0 [rad/s], got {observer_frequency!r}")
+            raise InputError("pole_placement: observer frequency must be finite and > 0 [rad/s], "
+                             f"got {observer_frequency!r}")
         zo = math.exp(-wo * sample_time)
         ao = np.array([1.0, -zo])
         r, s = _solve_diophantine(a, b, np.polymul(am, ao), 1, 1)

@@ -9,6 +9,7 @@ import pytest
 from nurbs_cnc.core.machine import load_machine
 
 TS = 1e-3
+CT_METHOD = {"tustin": "tustin", "euler": "backward_diff"}   # the thesis' Euler is backward Euler
 
 
 @pytest.fixture(scope="session")
@@ -60,3 +61,19 @@ def step_objects_response(plant, controller, reference, q0=0.0):
         out[k] = plant.position
         meas = plant.step(controller.step((r, 0.0, 0.0), meas))
     return out
+
+
+def ct_loop_shaping(kc, alpha, wc, ki, method):
+    s = ct.tf("s")
+    cs = kc * (s / (wc / alpha) + 1) / (s / (alpha * wc) + 1) * (1 + ki / s)     # Eq. 5.17
+    return ct.c2d(cs, TS, CT_METHOD[method])
+
+
+def ct_lead_lag(kc, alpha, tc, ki, method):
+    s = ct.tf("s")
+    return ct.c2d(kc * (1 + alpha * tc * s) / (1 + tc * s) * (ki + s) / s, TS, CT_METHOD[method])   # Eq. 5.11
+
+
+def ct_pid(kp, ki, kd, tf, method):
+    s = ct.tf("s")
+    return ct.c2d(kp + ki / s + kd * s / (tf * s + 1), TS, CT_METHOD[method])       # Eq. 5.7, filtered D

@@ -13,10 +13,7 @@ from nurbs_cnc.core.control import (PID, DrivePlant, InversePlantFeedforward, Le
                                     simulate)
 from nurbs_cnc.core.errors import InputError
 
-from .conftest import TS, ct_plant, step_objects_response
-
-CT_METHOD = {"tustin": "tustin", "euler": "backward_diff"}   # the thesis' Euler is backward Euler
-
+from .conftest import TS, ct_lead_lag, ct_loop_shaping, ct_pid, ct_plant, step_objects_response
 
 @pytest.fixture(scope="module")
 def dyn(five_axis):
@@ -26,22 +23,6 @@ def dyn(five_axis):
 def reference_signal(n=1500):
     t = TS * np.arange(n)
     return 0.1 * (t > 0.01) + 0.05 * np.sin(2 * np.pi * 3.0 * t)
-
-
-def ct_loop_shaping(kc, alpha, wc, ki, method):
-    s = ct.tf("s")
-    cs = kc * (s / (wc / alpha) + 1) / (s / (alpha * wc) + 1) * (1 + ki / s)     # Eq. 5.17
-    return ct.c2d(cs, TS, CT_METHOD[method])
-
-
-def ct_lead_lag(kc, alpha, tc, ki, method):
-    s = ct.tf("s")
-    return ct.c2d(kc * (1 + alpha * tc * s) / (1 + tc * s) * (ki + s) / s, TS, CT_METHOD[method])   # Eq. 5.11
-
-
-def ct_pid(kp, ki, kd, tf, method):
-    s = ct.tf("s")
-    return ct.c2d(kp + ki / s + kd * s / (tf * s + 1), TS, CT_METHOD[method])       # Eq. 5.7, filtered D
 
 
 def assert_same_tf(ours, theirs):

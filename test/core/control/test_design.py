@@ -13,8 +13,7 @@ from nurbs_cnc.core.control import (LoopShaping, UnstableDesignError, build_cont
                                     design_lead_lag, design_loop_shaping, design_pole_placement, drive_dynamics)
 from nurbs_cnc.core.errors import InputError
 
-from .conftest import TS, ct_bandwidth, ct_plant
-from .test_controllers import ct_lead_lag, ct_loop_shaping
+from .conftest import TS, ct_bandwidth, ct_lead_lag, ct_loop_shaping, ct_plant
 
 
 def ct_margins(controller_tf, dyn):
