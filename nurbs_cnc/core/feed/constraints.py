@@ -351,11 +351,11 @@ def geometric_limits(curvature: np.ndarray, limits: FeedLimits) -> tuple[np.ndar
         chord = np.full(kappa.shape, np.inf)
     else:
         ER = limits.chord_error
-        with np.errstate(divide="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore"):
             rho = 1.0 / kappa
-        # Half-chord of a circle of radius rho whose sagitta is ER; a circle tighter than ER admits
-        # any chord up to its diameter.
-        half = np.where(rho > ER, np.sqrt(np.maximum(rho**2 - (rho - ER) ** 2, 0.0)), rho)
+            # Half-chord of a circle of radius rho with sagitta ER: sqrt(rho^2 - (rho - ER)^2), written
+            # without cancellation; a circle tighter than ER admits any chord up to its diameter.
+            half = np.where(rho > ER, np.sqrt(ER * (2.0 * rho - ER)), rho)
         chord = np.where(kappa > 0, 2.0 * half / limits.Ts, np.inf)
     return curv, chord
 

@@ -236,7 +236,7 @@ class _Plan:
                 for other in self._settle(node):
                     counter += 1
                     heapq.heappush(heap, (other.level, counter, other))
-        head = nodes[0]
+        head = next(node for node in nodes if node.alive)
         while head.prev is not None:
             head = head.prev
         out = []
@@ -355,7 +355,7 @@ class _Plan:
             position = s0
             if left < c:
                 tr = Transition(left, c, A, J, self.shape, s0)
-                pieces += [(d, coef, "accel", A, J) for d, coef in tr.pieces()]
+                pieces += [(d, coef, "accel", A, J, c) for d, coef in tr.pieces()]
                 position = s0 + tr.length
             end_cruise = s1
             if right < c:
@@ -364,19 +364,19 @@ class _Plan:
             if end_cruise > position:
                 coef = np.zeros(6)
                 coef[0], coef[1] = position, c
-                pieces.append(((end_cruise - position) / c, coef, "cruise", 0.0, 0.0))
+                pieces.append(((end_cruise - position) / c, coef, "cruise", 0.0, 0.0, c))
             if right < c:
-                pieces += [(d, coef, "decel", A, J) for d, coef in decel.pieces()]
+                pieces += [(d, coef, "decel", A, J, right) for d, coef in decel.pieces()]
         return _chain(pieces)
 
 
 def _chain(pieces):
     """Start every piece where the previous one ends (s continuous and monotone to rounding) and
-    group the phases of each transition into one segment."""
+    group the phases of each transition into one segment (its end feed is the planned one)."""
     out, segments = [], []
-    t, previous_end = 0.0, 0.0
+    t, previous_end, previous_feed = 0.0, 0.0, 0.0
     current = None
-    for duration, coef, kind, A, J in pieces:
+    for duration, coef, kind, A, J, target in pieces:
         coef = coef.copy()
         coef[0] = previous_end
         powers = duration ** np.arange(6)
@@ -389,10 +389,12 @@ def _chain(pieces):
         else:
             if current is not None:
                 segments.append(current)
-            current = dict(kind=kind, t0=t, t1=t + duration, s0=previous_end, s1=end_s, f0=float(coef[1]),
+            current = dict(kind=kind, t0=t, t1=t + duration, s0=previous_end, s1=end_s, f0=previous_feed,
                            f1=end_f, A=A, J=J)
         # A transition is complete once its acceleration is back to zero.
         current["open"] = kind != "cruise" and abs(end_a) > 1e-9 * max(A, 1.0)
+        if not current["open"]:
+            current["f1"] = previous_feed = target
         t += duration
         previous_end = end_s
     if current is not None:

@@ -195,6 +195,7 @@ class FeedProfile:
                 tau = new
                 break
             tau = new
+        tau = np.where(target <= s_lo, 0.0, tau)          # exactly at a piece start (e.g. rest at 0)
         t = self._breaks[piece] + tau
         t = np.where(flat >= self._length, self.duration, t)
         return t.reshape(s.shape)
