@@ -100,9 +100,11 @@ def adaptive_simpson38(f: Callable, a: float, b: float, eps: float, *, breakpoin
     ----------
     f : callable
         ``f(u)`` -> shape of ``u`` (vectorized over a 1-D array), or ``f(u, span)`` when
-        ``pass_span``: ``span[j]`` is the index of the top-level interval ``u[j]`` belongs to, so
-        an integrand that changes between breakpoints (e.g. the chord error of Eq. 3.56, one chord
-        per interval) gets the right piece even at a shared end.
+        ``pass_span``: ``span[j]`` is the index i of the interval [breakpoints[i],
+        breakpoints[i + 1]] that ``u[j]`` is integrated in (repeated breakpoints keep their
+        indices; -1 before the first breakpoint), so an integrand that changes between
+        breakpoints (e.g. the chord error of Eq. 3.56, one chord per interval) gets the right
+        piece even at a shared end.
     a, b : float
         Integration range, a < b.
     eps : float
@@ -134,12 +136,16 @@ def adaptive_simpson38(f: Callable, a: float, b: float, eps: float, *, breakpoin
             i = int(np.flatnonzero(np.diff(inner) < 0)[0]) + 1
             raise InputError(f"breakpoints must be increasing: breakpoints[{i}] < breakpoints[{i - 1}]")
         edges = np.unique(np.concatenate(([a, b], inner[(inner > a) & (inner < b)])))
+    # The span index handed to the integrand refers to the caller's breakpoints (repeated values
+    # included): interval i is [breakpoints[i], breakpoints[i + 1]], -1 before the first one.
+    user_index = (np.arange(edges.size - 1) if breakpoints is None
+                  else np.searchsorted(inner, edges[:-1], side="right") - 1)
 
     # Live intervals: left end, length, owning top-level interval, f at 0, 1/3, 2/3, 1 of the
     # length, the one-panel value and the tier tolerance.
     lo = edges[:-1].copy()
     L = np.diff(edges)
-    span = np.arange(lo.size)
+    span = user_index.copy()
     x = np.concatenate([lo, lo + L / 3.0, lo + 2.0 * L / 3.0, lo + L])
     F = _evaluate(f, x, np.tile(span, 4), pass_span).reshape(4, -1)
     evaluations = x.size

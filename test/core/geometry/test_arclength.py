@@ -109,6 +109,15 @@ def test_adaptive_simpson_span_aware_integrand():
     r = adaptive_simpson38(lambda x, span: (span + 1.0) * np.ones_like(x), 0.0, 1.0, 1e-12,
                            breakpoints=breaks, pass_span=True)
     np.testing.assert_allclose(r.piece_values, [0.3, 0.8, 0.9], atol=1e-15)
+    # Repeated breakpoints (zero-length chords) keep the caller's indexing.
+    seen = set()
+
+    def f(x, span):
+        seen.update(span.tolist())
+        return np.where(span == 2, 1.0, 0.0)
+
+    r = adaptive_simpson38(f, 0.0, 1.0, 1e-12, breakpoints=[0.0, 0.3, 0.3, 0.7, 1.0], pass_span=True)
+    assert seen == {0, 2, 3} and r.value == pytest.approx(0.4, abs=1e-15)
 
 
 def test_one_vectorized_call_per_tier():

@@ -6,7 +6,7 @@ import pytest
 
 from nurbs_cnc.core.errors import DomainError, InputError
 from nurbs_cnc.core.geometry import NurbsCurve, project_points
-from nurbs_cnc.core.geometry.projection import AT_BOUND, FAILED
+from nurbs_cnc.core.geometry.projection import AT_BOUND
 
 
 def _normal_offsets(curve, u_true, delta, rng):
