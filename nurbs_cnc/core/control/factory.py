@@ -150,6 +150,10 @@ def resolve_spec(machine, spec: Mapping[str, Any] | str | None = None) -> dict[s
     """The effective controller spec: machine defaults overlaid with ``spec`` (a mapping or just
     a type name). Returns ``{'type': T, **parameters}``; unknown types and keys are errors."""
     section = dict(machine.controller or {})
+    stray = sorted(set(section) - {"type", *CONTROLLER_TYPES})
+    if stray:
+        raise InputError(f"{_where(machine, 'controller')}: unknown key {stray[0]!r}; expected 'type' and "
+                         f"per-type sections {', '.join(CONTROLLER_TYPES)}")
     if isinstance(spec, str):
         spec = {"type": spec}
     spec = dict(spec or {})
@@ -216,6 +220,9 @@ def _build(machine, axis, resolved, plant):
             ctrl = PID(num("kp", 0.0), num("ki", 0.0), num("kd", 0.0), ts,
                        derivative_filter=num("derivative_filter_s"), discretization=method, **common)
         elif kind in ("loop_shaping", "lead_lag") and get("kc") is not None:
+            targets = [k for k in ("bandwidth_hz", "phase_margin_deg", "ki_ratio") if k in resolved]
+            if targets:
+                raise InputError(f"explicit gains (kc) and the design target {targets[0]!r} exclude each other")
             if kind == "loop_shaping":
                 ctrl = LoopShaping(num("kc"), num("alpha"), num("crossover_rad_s"), num("ki"), ts,
                                    discretization=method, **common)

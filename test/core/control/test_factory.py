@@ -67,11 +67,17 @@ def test_errors_name_what_is_wrong(lamb, five_axis):
         build_controllers(lamb, {"type": "pole_placement", "natural_frequency_rad_s": {"x": 50, "z": 40}})
     with pytest.raises(InputError, match=r"has no value for axis 'y'"):
         build_controllers(lamb, {"type": "pole_placement", "natural_frequency_rad_s": {"x": 50}})
+    with pytest.raises(InputError, match=r"explicit gains \(kc\) and the design target 'bandwidth_hz'"):
+        build_controllers(lamb, {"type": "loop_shaping", "kc": 2.0, "ki": 2.0, "alpha": 4.0,
+                                 "crossover_rad_s": 20.0, "bandwidth_hz": 5.0})
     with pytest.raises(InputError, match=r"missing parameter 'lambda'"):
         build_controllers(five_axis, "sliding_mode")
     broken = dataclasses.replace(lamb, plant={**lamb.plant, "axes": {"x": {"J_kgm2": 0.03}, "y": {}}})
     with pytest.raises(InputError, match=r"plant.axes.x must have exactly the keys of one form"):
         build_plants(broken)
+    flat = dataclasses.replace(lamb, controller={"type": "loop_shaping", "bandwidth_hz": 10.0})
+    with pytest.raises(InputError, match=r"controller: unknown key 'bandwidth_hz'; expected 'type' and per-type"):
+        build_controllers(flat)
     assert set(CONTROLLER_TYPES) == {"pid", "lead_lag", "loop_shaping", "pole_placement", "sliding_mode"}
 
 
