@@ -1,0 +1,135 @@
+"""Feed scheduling of a fitted toolpath on a machine: geometry + kinematics -> constraint curve -> plan.
+
+    result = schedule_toolpath(document, load_machine("five_axis_trt"), FeedLimits(250, 1000, 1e4))
+
+The s-grid is uniform in the tool tip's arc length. At each grid point u(s) comes from the
+arc-length table (Sec. 3.5), the tool-tip derivatives C', C'', C''' and the orientation
+derivatives from the double spline (Eq. 4.50-4.51), the axis derivatives in u from the inverse
+kinematics (Eq. 4.46-4.54) and in s by the chain rule (Eq. 4.44-4.45), and the curvature from
+Eq. 4.68. ``toolpath`` may be a ToolpathDocument (its stored arc-length table is used) or a
+DoubleSpline.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.interpolate import CubicHermiteSpline
+
+from nurbs_cnc.core.errors import InputError
+from nurbs_cnc.core.feed.constraints import AxisLimits, ConstraintCurve, FeedLimits, drive_constraint_curve
+from nurbs_cnc.core.feed.planner import FeedScheduler, ScheduleResult
+from nurbs_cnc.core.geometry import ArcLengthTable, DoubleSpline, arc_length, parametric_speed
+from nurbs_cnc.core.kinematics import kinematics_for, to_arc_length
+
+DEFAULT_STEP = 0.1           # s-grid spacing [mm]
+MIN_POINTS = 1001
+MAX_POINTS = 400_001
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
+
+
+def _spline_and_table(toolpath, arc_eps: float) -> tuple[DoubleSpline, ArcLengthTable]:
+    if isinstance(toolpath, DoubleSpline):
+        spline, table = toolpath, None
+    elif hasattr(toolpath, "spline") and hasattr(toolpath, "arc_length"):
+        spline, table = toolpath.spline(), toolpath.arc_length
+    else:
+        raise InputError(f"toolpath must be a ToolpathDocument or a DoubleSpline, got {type(toolpath).__name__}")
+    if table is None:
+        table = arc_length(spline.tool_tip, arc_eps)
+    return spline, table
+
+
+class ArcLengthInverse:
+    """u(s) of a curve from its arc-length table, vectorized.
+
+    Cubic Hermite interpolation of the table (slopes du/ds = 1 / |C'(u)|) gives a start; Newton
+    steps on s(u) = s_i + int_{u_i}^{u} |C'| du (8-point Gauss-Legendre inside the table interval,
+    which lies within one knot span) polish it to rounding.
+    """
+
+    def __init__(self, curve, table: ArcLengthTable):
+        u = np.asarray(table.u, dtype=float)
+        s = np.asarray(table.s, dtype=float)
+        keep = np.concatenate([[True], np.diff(s) > 0])
+        self.curve = curve
+        self.u, self.s = u[keep], s[keep]
+        slopes = 1.0 / parametric_speed(curve, self.u)
+        self._guess = CubicHermiteSpline(self.s, self.u, slopes)
+        self.length = float(self.s[-1])
+
+    def __call__(self, s, iterations: int = 3) -> np.ndarray:
+        s = np.asarray(s, dtype=float)
+        if np.any(~np.isfinite(s)) or np.any(s < 0) or np.any(s > self.length * (1 + 1e-12)):
+            raise InputError(f"displacements must lie in [0, {self.length!r}] mm")
+        target = np.minimum(s, self.length)
+        u = np.clip(self._guess(target), self.u[0], self.u[-1])
+        i = np.clip(np.searchsorted(self.s, target, side="right") - 1, 0, self.u.size - 2)
+        lo, hi = self.u[i], self.u[i + 1]
+        for _ in range(iterations):
+            u = np.clip(u, lo, hi)
+            half = 0.5 * (u - lo)
+            nodes = lo[:, None] + half[:, None] * (1.0 + _GL_X[None, :])
+            speed = parametric_speed(self.curve, nodes.ravel()).reshape(nodes.shape)
+            value = self.s[i] + half * (speed @ _GL_W)
+            u = u - (value - target) / parametric_speed(self.curve, u)
+        return np.clip(u, self.u[0], self.u[-1])
+
+
+def _grid(S: float, step: float | None, points: int | None) -> np.ndarray:
+    if points is None:
+        step = DEFAULT_STEP if step is None else step
+        if not (isinstance(step, (int, float)) and math.isfinite(step) and step > 0):
+            raise InputError(f"grid step must be finite and > 0 mm, got {step!r}")
+        points = int(math.ceil(S / step)) + 1
+        points = min(max(points, MIN_POINTS), MAX_POINTS)
+    elif isinstance(points, bool) or not isinstance(points, int) or not 2 <= points <= MAX_POINTS:
+        raise InputError(f"grid points must be an integer in [2, {MAX_POINTS}], got {points!r}")
+    s = np.linspace(0.0, S, points)
+    s[-1] = S
+    return s
+
+
+def toolpath_constraint_curve(toolpath, machine, limits: FeedLimits, *, step: float | None = None,
+                              points: int | None = None, branch: str = "auto", arc_eps: float = 1e-10
+                              ) -> ConstraintCurve:
+    """The constraint curve of ``toolpath`` on ``machine`` (a core.machine.Machine).
+
+    step / points: s-grid spacing [mm] (default 0.1, at least 1001 points) or point count.
+    branch: the A/C branch rule of the kinematics. arc_eps: arc-length tolerance if the toolpath
+    carries no table. Raises LimitError if the path leaves a stroke, InputError on bad input.
+    """
+    spline, table = _spline_and_table(toolpath, arc_eps)
+    inverse = ArcLengthInverse(spline.tool_tip, table)
+    s = _grid(inverse.length, step, points)
+    u = inverse(s)
+    C = spline.tool_tip.derivatives(u, 3)
+    if C.shape[2] == 2:
+        C = np.concatenate([C, np.zeros(C.shape[:2] + (1,))], axis=2)
+    kin = kinematics_for(machine)
+    if spline.has_orientation:
+        O = spline.orientation(u, 3)
+    elif kin.n_axes > 2:
+        O = np.zeros_like(C)
+        O[0, :, 2] = 1.0                 # a 3-axis toolpath keeps the tool vertical
+    else:
+        O = None
+    ik = kin.inverse_derivatives(C, O, branch=branch)
+    _, Q_s, Q_ss, Q_sss = to_arc_length(ik.derivatives, C)
+    kappa = spline.tool_tip.curvature(u)
+    return drive_constraint_curve(s, Q_s, Q_ss, Q_sss, kappa, AxisLimits.from_machine(machine), limits)
+
+
+def schedule_toolpath(toolpath, machine, limits: FeedLimits, *, profile: str = "limited-jerk",
+                      level_ratio=None, step: float | None = None, points: int | None = None,
+                      branch: str = "auto", arc_eps: float = 1e-10) -> ScheduleResult:
+    """Constraint curve and feed plan of a toolpath in one call; ``compute_time`` covers both."""
+    import time
+
+    started = time.perf_counter()
+    scheduler = FeedScheduler(profile=profile, level_ratio=level_ratio)
+    curve = toolpath_constraint_curve(toolpath, machine, limits, step=step, points=points, branch=branch,
+                                      arc_eps=arc_eps)
+    result = scheduler.plan(curve)
+    object.__setattr__(result, "compute_time", time.perf_counter() - started)
+    return result
