@@ -34,7 +34,7 @@ from nurbs_cnc.core.errors import InputError
 CLOCK_TOPIC = "/clock"
 # Below this much time to go the player stops sleeping and spins: time.sleep overshoots by
 # 50-100 us idle and more under load; the spin keeps the schedule error well under a ms.
-_SPIN_NS = 1_500_000
+_SPIN_NS = 2_000_000
 
 
 # -- QoS <-> rclpy --------------------------------------------------------------------------
@@ -135,14 +135,15 @@ class PlayResult:
     wall_time_s: float = 0.0
     paused_time_s: float = 0.0
     max_lateness_ns: int = 0
+    late_messages: int = 0
     topic_counts: dict[str, int] = field(default_factory=dict)
     interrupted: bool = False
 
     def summary(self) -> str:
         state = "interrupted after" if self.interrupted else "played"
         return (f"{state} {self.messages} messages in {self.passes} pass(es), {self.wall_time_s:.3f} s "
-                f"(paused {self.paused_time_s:.3f} s); latest message {self.max_lateness_ns / 1e6:.3f} ms "
-                f"behind schedule; {self.clock_messages} /clock messages")
+                f"(paused {self.paused_time_s:.3f} s); {self.late_messages} published more than 1 ms "
+                f"late, the latest {self.max_lateness_ns / 1e6:.3f} ms; {self.clock_messages} /clock messages")
 
 
 class BagPlayer:
@@ -279,6 +280,8 @@ class BagPlayer:
             lateness = time.perf_counter_ns() - target
             if lateness > result.max_lateness_ns:
                 result.max_lateness_ns = lateness
+            if lateness > 1_000_000:
+                result.late_messages += 1
             result.messages += 1
             result.topic_counts[message.topic] += 1
         return bag_start is not None
@@ -350,8 +353,6 @@ def play(options: PlayOptions) -> PlayResult:
             player.drain()
         return result
     finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
         if executor is not None:
             executor.shutdown(timeout_sec=1.0)
         if spinner is not None:
@@ -361,3 +362,5 @@ def play(options: PlayOptions) -> PlayResult:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        for sig, handler in previous.items():  # a signal during the shutdown only sets `stop`
+            signal.signal(sig, handler)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import signal
 import threading
 import time
@@ -26,6 +27,7 @@ parser.add_argument("--period", type=float, default=0.001)
 parser.add_argument("--latched", default=None)
 parser.add_argument("--best-effort", action="store_true")
 parser.add_argument("--progress", default=None, help="file that gets the number published so far")
+parser.add_argument("--ack-timeout", type=float, default=10.0)
 args = parser.parse_args()
 
 rclpy = environment.init(args=[])
@@ -68,16 +70,16 @@ for k in range(args.count):
     publishers[index].publish(message)
     published[args.topics[index]].append(serialize_message(message).hex())
     if args.progress and k % 100 == 0:
-        with open(args.progress, "w") as f:
+        with open(args.progress + ".tmp", "w") as f:
             f.write(str(k + 1))
+        os.replace(args.progress + ".tmp", args.progress)
     target = start + (k + 1) * args.period
     while time.perf_counter() < target:
         pass
 for p in publishers:
-    p.wait_for_all_acked(Duration(seconds=10))
+    p.wait_for_all_acked(Duration(seconds=args.ack_timeout))
 with open(args.out + ".tmp", "w") as f:
     json.dump(published, f)
-import os  # noqa: E402
 os.replace(args.out + ".tmp", args.out)
 while not stop.is_set():
     stop.wait(0.1)

@@ -4,7 +4,7 @@
 
 Subscribes (raw, reliable, volatile, depth 10000) to ``--topics``; stops after ``count``
 messages or ``timeout`` seconds; writes {"messages": [[topic, hex data, DDS reception time
-ns], ...]} in arrival order to OUT.json. With ``--pause-script`` it drives /bag_player's pause
+ns, source (publish) time ns], ...]} in arrival order to OUT.json. With ``--pause-script`` it drives /bag_player's pause
 service (the player is started paused): 0.5 s after the service appears it notes how many
 messages arrived (should be none), resumes; after ``--pause-after`` messages it pauses for
 1 s and resumes; the wall times of those calls are written as well.
@@ -26,6 +26,7 @@ parser.add_argument("--count", type=int, required=True)
 parser.add_argument("--timeout", type=float, default=60.0)
 parser.add_argument("--pause-script", action="store_true")
 parser.add_argument("--pause-after", type=int, default=40)
+parser.add_argument("--count-topic", default=None, help="count only this topic's messages")
 args = parser.parse_args()
 
 rclpy = environment.init(args=[])
@@ -37,7 +38,7 @@ received = []
 
 def on_message(topic):
     def callback(data, info):
-        received.append([topic, bytes(data).hex(), info["received_timestamp"]])
+        received.append([topic, bytes(data).hex(), info["received_timestamp"], info["source_timestamp"]])
     return callback
 
 
@@ -82,7 +83,13 @@ if args.pause_script:
     report["received_at_resume"] = len(received)
     report["resumed_2"] = time.time_ns()
     report["resume_2_reply"] = call(client, SetBool.Request(data=False)).message
-spin_for(max(deadline - time.monotonic(), 0), until=lambda: len(received) >= args.count)
+def enough():
+    if args.count_topic is None:
+        return len(received) >= args.count
+    return sum(1 for r in received if r[0] == args.count_topic) >= args.count
+
+
+spin_for(max(deadline - time.monotonic(), 0), until=enough)
 report["messages"] = received
 with open(args.out + ".tmp", "w") as f:
     json.dump(report, f)
