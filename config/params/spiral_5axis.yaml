@@ -1,0 +1,12 @@
+# The thesis' 5-axis spiral (Sec. 4.7, Eq. 4.96) on the table-tilting A/C machine.
+# Used by `nurbs-cnc demo`, `nurbs-cnc simulate --params-file` and the nodes (--ros-args --params-file).
+/**:
+  ros__parameters:
+    machine: five_axis_trt
+    branch: negative          # the thesis' A(u) = -acos(sin(u)/sqrt(5)) <= 0
+    controller: loop_shaping  # 15 Hz, 60 deg (machine default)
+    feedforward: ""           # "" = the machine's setting; velocity_acceleration for inverse-plant feedforward
+    a_max: 1000.0             # tangential limits of seed_cases.yaml
+    j_max: 10000.0
+    v_max: 200.0
+    settle_time: 0.3

@@ -1,0 +1,96 @@
+"""The metrics summary of a run (issue 6): tracking, contour, orientation, limits, final error.
+
+All from recorded arrays, so the offline result and a bag of a graph run are scored by the same
+function. Lengths in mm (errors also in um where the thesis quotes um), angles in rad.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from nurbs_cnc.core.control.contour import contour_error
+
+__all__ = ["polyline_distance", "run_metrics"]
+
+
+def polyline_distance(path: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Distance of each point (N, d) to the polyline ``path`` (M, d), M >= 2, any dimension d.
+
+    Candidate segments are the two around the nearest vertex; exact when the polyline is
+    sampled more finely than its curvature radius (reference samples at Ts are)."""
+    path = np.asarray(path, dtype=float)
+    points = np.asarray(points, dtype=float)
+    # repeated vertices (the tool at rest) make zero-length segments; drop them
+    keep = np.concatenate(([True], np.any(np.diff(path, axis=0) != 0.0, axis=1)))
+    p = path[keep]
+    if p.shape[0] < 2:
+        return np.linalg.norm(points - p[0], axis=1)
+    _, nearest = cKDTree(p).query(points)
+    best = np.full(points.shape[0], np.inf)
+    for shift in (-1, 0):
+        i0 = np.clip(nearest + shift, 0, p.shape[0] - 2)
+        a, ab = p[i0], p[i0 + 1] - p[i0]
+        t = np.clip(np.einsum("ij,ij->i", points - a, ab) / np.einsum("ij,ij->i", ab, ab), 0.0, 1.0)
+        best = np.minimum(best, np.linalg.norm(points - (a + t[:, None] * ab), axis=1))
+    return best
+
+
+def _differences(q: np.ndarray, ts: float):
+    """Velocity, acceleration, jerk by central differences (Eq. 4.93-4.94 style), (N - k, n)."""
+    v = (q[2:] - q[:-2]) / (2 * ts)
+    a = (q[2:] - 2 * q[1:-1] + q[:-2]) / ts**2
+    j = (q[3:] - 3 * q[2:-1] + 3 * q[1:-2] - q[:-3]) / ts**3
+    return v, a, j
+
+
+def _limit_report(q: np.ndarray, machine, ts: float) -> dict:
+    v, a, j = _differences(q, ts)
+    out = {}
+    for i, spec in enumerate(machine.axes):
+        entry = {}
+        for kind, values, limit in (("velocity", v, spec.velocity), ("acceleration", a, spec.acceleration),
+                                    ("jerk", j, spec.jerk)):
+            peak = float(np.max(np.abs(values[:, i]))) if values.shape[0] else 0.0
+            entry[kind] = {"max": peak, "limit": limit, "ratio": peak / limit,
+                           "samples_over": int(np.sum(np.abs(values[:, i]) > limit))}
+        if spec.stroke is not None:
+            low, high = spec.stroke
+            entry["stroke_samples_out"] = int(np.sum((q[:, i] < low) | (q[:, i] > high)))
+        out[spec.name] = entry
+    return out
+
+
+def run_metrics(*, machine, time, axis_reference, actual, effort, tool_reference, tool_reference_axis,
+                tool_position, tool_axis, reference_velocity) -> dict:
+    """Summary of one run; arrays are (N, ...) per sample k (see OfflineResult)."""
+    ts = machine.sample_time
+    names = machine.axis_names
+    e_axis = axis_reference - actual
+    tip_error = np.linalg.norm(tool_reference - tool_position, axis=1)
+    cos = np.clip(np.einsum("ij,ij->i", tool_reference_axis, tool_axis), -1.0, 1.0)
+    orient_error = np.arccos(cos)
+    contour = polyline_distance(tool_reference, tool_position)
+    out = {
+        "samples": int(time.size),
+        "duration_s": float(time[-1]) if time.size else 0.0,
+        "axes": list(names),
+        "axis_tracking_error": {
+            n: {"max": float(np.max(np.abs(e_axis[:, i]))), "rms": float(np.sqrt(np.mean(e_axis[:, i] ** 2))),
+                "unit": machine.axis(n).unit} for i, n in enumerate(names)},
+        "tool_tip_tracking_error_mm": {"max": float(tip_error.max()), "rms": float(np.sqrt(np.mean(tip_error**2)))},
+        "tool_tip_tracking_error_um_max": float(tip_error.max() * 1e3),
+        "orientation_error_rad_max": float(orient_error.max()),
+        "contour_error_mm_max": float(contour.max()),
+        "effort_V_max": {n: float(np.max(np.abs(effort[:, i]))) for i, n in enumerate(names)},
+        "limits_actual": _limit_report(actual, machine, ts),
+        "limits_reference": _limit_report(axis_reference, machine, ts),
+        "final_tool_tip_error_mm": float(tip_error[-1]),
+        "final_axis_error": {n: float(e_axis[-1, i]) for i, n in enumerate(names)},
+        "reference_length_mm": float(np.sum(np.linalg.norm(np.diff(tool_reference, axis=0), axis=1))),
+        "actual_length_mm": float(np.sum(np.linalg.norm(np.diff(tool_position, axis=0), axis=1))),
+    }
+    if machine.kinematics == "xy_table":
+        # Eq. 4.95 with the reference velocity as the tangent
+        eps_c = contour_error(axis_reference[:, :2], actual[:, :2], reference_velocity[:, :2])
+        out["contour_error_eq_4_95_mm_max"] = float(np.max(np.abs(eps_c)))
+    return out

@@ -1,0 +1,101 @@
+"""The offline closed-loop run against the thesis' figures and analytic checks, its bad input,
+and the `nurbs-cnc simulate` command."""
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+from conftest import FAN_CONFIG, SPIRAL_CONFIG
+from toolpaths import fan_document
+
+from nurbs_cnc.cli.main import main
+from nurbs_cnc.core.control import UnstableDesignError
+from nurbs_cnc.core.errors import InputError
+from nurbs_cnc.core.feed import FeedProfile
+from nurbs_cnc.pipeline import RunConfig, prepare_program, run_offline
+from nurbs_cnc.pipeline.metrics import polyline_distance
+from nurbs_cnc.pipeline.params_file import run_config_from_params
+
+THESIS_SPIRAL_TIP_ERROR_UM = 40.0
+THESIS_FAN = {"x": 0.215, "y": 0.165, "contour": 0.136}
+
+
+def test_spiral_feedforward_cuts_the_tool_tip_error_tenfold(spiral_program):
+    plain = run_offline(spiral_program, SPIRAL_CONFIG).metrics
+    ff = run_offline(spiral_program, dataclasses.replace(SPIRAL_CONFIG, feedforward="velocity_acceleration")).metrics
+    print(f"\nspiral max tool-tip tracking error: {plain['tool_tip_tracking_error_um_max']:.1f} um "
+          f"(thesis {THESIS_SPIRAL_TIP_ERROR_UM} um), with feedforward {ff['tool_tip_tracking_error_um_max']:.2f} um")
+    assert ff["tool_tip_tracking_error_um_max"] * 10 <= plain["tool_tip_tracking_error_um_max"]
+    # loop shaping at 15 Hz, 60 deg (Sec. 4.7) on every axis
+    for loop in plain["loops"].values():
+        assert loop["phase_margin_deg"] >= 59.9
+        assert loop["pole_radius"] < 1.0
+
+
+def test_fan_reports_tracking_and_contour_errors(fan_program):
+    m = run_offline(fan_program, FAN_CONFIG).metrics
+    print(f"\nfan (X-Y, Table 4.3 plant): tracking x {m['axis_tracking_error']['x']['max']:.3f} mm, "
+          f"y {m['axis_tracking_error']['y']['max']:.3f} mm (thesis {THESIS_FAN['x']} / {THESIS_FAN['y']}), "
+          f"contour {m['contour_error_eq_4_95_mm_max']:.3f} mm (thesis {THESIS_FAN['contour']})")
+    # Eq. 4.95 is the first-order distance to the path: same size as the exact polyline distance
+    assert m["contour_error_eq_4_95_mm_max"] == pytest.approx(m["contour_error_mm_max"], rel=0.25)
+    assert m["contour_error_mm_max"] <= m["tool_tip_tracking_error_mm"]["max"] + 1e-12
+    assert m["orientation_error_rad_max"] == 0.0
+
+
+def test_metrics_detect_a_known_violation():
+    from nurbs_cnc.core.machine import load_machine
+    from nurbs_cnc.pipeline.metrics import _limit_report
+
+    machine = load_machine("xy_table")
+    t = np.arange(2000) * machine.sample_time
+    q = np.column_stack([100 + 50 * np.sin(8 * t), 100 + 0 * t])      # x: 400 mm/s > 338.67 mm/s peak
+    report = _limit_report(q, machine, machine.sample_time)
+    assert report["x"]["velocity"]["max"] == pytest.approx(400.0, rel=1e-4)
+    assert report["x"]["velocity"]["samples_over"] > 0
+    assert report["y"]["velocity"]["max"] == 0.0
+
+
+def test_polyline_distance_is_exact_for_a_circle():
+    th = np.linspace(0, 2 * np.pi, 20001)
+    circle = np.column_stack([np.cos(th), np.sin(th), np.zeros_like(th)]) * 50
+    pts = np.column_stack([51 * np.cos(th[::7] + 1e-4), 51 * np.sin(th[::7] + 1e-4), np.zeros(th[::7].size)])
+    assert np.allclose(polyline_distance(circle, pts), 1.0, atol=1e-5)
+
+
+def test_bad_inputs_are_named(spiral_program, fan_program):
+    with pytest.raises(InputError, match="unknown controller type 'bogus'"):
+        run_offline(spiral_program, dataclasses.replace(SPIRAL_CONFIG, controller="bogus"))
+    with pytest.raises(InputError, match="branch must be one of"):
+        RunConfig(branch="left")
+    with pytest.raises(InputError, match="v_max must be a finite number > 0"):
+        RunConfig(v_max=0.0)
+    with pytest.raises(UnstableDesignError):
+        run_offline(spiral_program, dataclasses.replace(SPIRAL_CONFIG, controller={"type": "pid", "kp": 1e5}))
+    other = FeedProfile([0.0, 1.0], [[0.0, 10.0]], length=10.0)
+    with pytest.raises(InputError, match="planned for another toolpath"):
+        prepare_program(fan_document(), FAN_CONFIG, profile=other)
+    with pytest.raises(InputError, match="unknown machine 'mill'"):
+        prepare_program(fan_document(), RunConfig(machine="mill"))
+
+
+def test_simulate_command_writes_series_and_metrics(tmp_path, capsys):
+    doc = tmp_path / "fan.json"
+    fan_document().to_file(doc)
+    params = tmp_path / "run.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    machine: xy_table\n    v_max: 100.0\n    a_max: 4905.0\n"
+                      "    j_max: 50000.0\n    settle_time: 0.05\n    feedforward: ''\n")
+    assert run_config_from_params(params).v_max == 100.0
+    out = tmp_path / "out"
+    assert main(["simulate", str(doc), "--params-file", str(params), "--feedforward", "-o", str(out), "--json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    saved = json.loads((out / "metrics.json").read_text())
+    assert saved["metrics"]["axis_tracking_error"] == printed["axis_tracking_error"]
+    assert saved["config"]["feedforward"] == "velocity_acceleration"
+    series = np.load(out / "timeseries.npz")
+    assert series["actual"].shape == (printed["samples"], 2)
+    assert list(series["axis_names"]) == ["x", "y"]
+    assert main(["simulate", str(doc), "--machine", "mill", "-o", str(out)]) == 2
+    assert "unknown machine 'mill'" in capsys.readouterr().err
