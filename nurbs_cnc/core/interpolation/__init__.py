@@ -7,7 +7,7 @@ Lei et al. (Sec. 4.2.1) and the multi-segment feed correction polynomial (Eq. 4.
 from __future__ import annotations
 
 from nurbs_cnc.core.interpolation.fcp import FcpStepper, FeedCorrectionPolynomial
-from nurbs_cnc.core.interpolation.fcp_fit import fit_feed_correction
+from nurbs_cnc.core.interpolation.fcp_fit import attach_feed_correction, fit_feed_correction
 from nurbs_cnc.core.interpolation.fluctuation import FeedFluctuation, feed_fluctuation
 from nurbs_cnc.core.interpolation.interpolator import (
     METHODS,
@@ -31,6 +31,7 @@ __all__ = [
     "KnotSpanTaylorStepper",
     "NaturalInterpolation",
     "TaylorStepper",
+    "attach_feed_correction",
     "displacement_from_feed",
     "feed_fluctuation",
     "fit_feed_correction",

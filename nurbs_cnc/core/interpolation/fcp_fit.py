@@ -25,13 +25,16 @@ Eq. 4.18 has no root there, and the minimum test needs no threshold on imaginary
 """
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import scipy.linalg
 
 from nurbs_cnc.core.errors import ConvergenceError, InputError
 from nurbs_cnc.core.interpolation.fcp import N_COEFFICIENTS, ORDER, FeedCorrectionPolynomial
 
-__all__ = ["MIN_SEGMENT_POINTS", "constraint_matrix", "fit_feed_correction", "fit_segment", "boundary_slopes"]
+__all__ = ["MIN_SEGMENT_POINTS", "attach_feed_correction", "boundary_slopes", "constraint_matrix", "fit_feed_correction",
+           "fit_segment", "is_monotone"]
 
 # A run is halved only while both halves keep at least as many table points as the polynomial
 # has coefficients; below that the thesis' diagnosis applies (eps_S too loose or eps_MSE too tight).
@@ -194,3 +197,19 @@ def fit_feed_correction(curve, arc_table, eps_mse: float = 1e-12) -> FeedCorrect
             f"cannot be halved below {MIN_SEGMENT_POINTS} points ({n_bad} segment(s) miss eps_MSE in all). "
             f"Loosen eps_MSE or regenerate the arc-length table with a tighter eps_S.", best=fcp)
     return fcp
+
+
+def attach_feed_correction(document, eps_mse: float = 1e-12):
+    """A copy of a toolpath document with its ``feed_correction`` section fitted (one call).
+
+    ``document`` is a :class:`~nurbs_cnc.io.toolpath_document.ToolpathDocument` (any frozen
+    dataclass with ``spline()``, ``arc_length`` and ``feed_correction`` works); its arc-length table
+    must be present - compute it with ``document.with_arc_length(eps_S)`` first (the thesis uses
+    eps_S = eps_MSE = 1e-12).
+    """
+    table = getattr(document, "arc_length", None)
+    if table is None:
+        raise InputError("the toolpath document has no arc_length table (u_i, s_i) to fit the feed correction "
+                         "polynomial to; add it first (ToolpathDocument.with_arc_length(eps))")
+    fcp = fit_feed_correction(document.spline().tool_tip, table, eps_mse)
+    return dataclasses.replace(document, feed_correction=fcp.to_dict())

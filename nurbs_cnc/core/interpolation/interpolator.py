@@ -1,6 +1,7 @@
 """One interface for every real-time interpolation method (thesis Sec. 4.2, Fig. 4.1).
 
-    interpolator = Interpolator(curve, arc_table, "fcp", fcp=fcp, axis_curve=upper)
+    interpolator = Interpolator(toolpath, arc_table, "fcp", fcp=fcp)   # DoubleSpline or NurbsCurve
+    interpolator = Interpolator.from_document(document, "fcp")           # a ToolpathDocument
     result = interpolator.interpolate(s)          # s(k), mm; or feed=V(k), Ts=...
     result.u, result.position, result.orientation, result.status
 
@@ -15,8 +16,8 @@ polynomial, Eq. 4.9-4.21). Every method returns exactly u_m where s reaches S an
 [u_0, u_m]; natural and fcp are strictly increasing in s (no stall) by construction, the Taylor
 methods advance on every step with ds > 0 until they reach u_m.
 
-The tool pose is the lower (tool-tip) spline C(u) and, given the upper spline, the unit tool
-axis O(u) = (C_upper(u) - C(u)) / |C_upper(u) - C(u)| of the double spline (Sec. 3.3).
+The tool pose is the lower (tool-tip) spline C(u) and, for a 5-axis double spline, the unit tool
+axis O(u) = (C_up(u) - C(u)) / |C_up(u) - C(u)| (Sec. 3.3, Eq. 3.30).
 """
 from __future__ import annotations
 
@@ -28,6 +29,8 @@ from enum import Enum
 import numpy as np
 
 from nurbs_cnc.core.errors import DomainError, InputError
+from nurbs_cnc.core.geometry.double_spline import DoubleSpline
+from nurbs_cnc.core.geometry.nurbs import NurbsCurve
 from nurbs_cnc.core.interpolation.fcp import FeedCorrectionPolynomial
 from nurbs_cnc.core.interpolation.fcp_fit import fit_feed_correction
 from nurbs_cnc.core.interpolation.fluctuation import FeedFluctuation, feed_fluctuation
@@ -126,10 +129,10 @@ class Interpolator:
 
     Parameters
     ----------
-    curve : NurbsCurve
-        Lower (tool-tip) spline C(u), mm.
+    toolpath : DoubleSpline or NurbsCurve
+        The double spline (tool tip + tool-axis top, Sec. 3.3) or just the tool-tip curve C(u), mm.
     arc_table : ArcLengthTable
-        Its arc-length table (Sec. 3.5): S for every method, the knot-span lengths for
+        The tool tip's arc-length table (Sec. 3.5): S for every method, the knot-span lengths for
         ``taylor-knots``, the (u_i, s_i) data for fitting the feed correction polynomial.
     method : str
         One of METHODS.
@@ -137,19 +140,23 @@ class Interpolator:
         Pre-fitted segments (the toolpath document's ``feed_correction``); for ``fcp``.
     eps_mse : float, optional
         Fit the feed correction polynomial here with this tolerance when ``fcp`` is not given.
-    axis_curve : NurbsCurve, optional
-        Upper spline of the double spline (same domain); gives the tool orientation.
     taylor_order : 1 or 2
         Order of the steps of ``taylor-knots``.
     """
 
-    def __init__(self, curve, arc_table, method: str = "fcp", *, fcp: FeedCorrectionPolynomial | None = None,
-                 eps_mse: float | None = None, axis_curve=None, taylor_order: int = 2):
+    def __init__(self, toolpath, arc_table, method: str = "fcp", *, fcp: FeedCorrectionPolynomial | None = None,
+                 eps_mse: float | None = None, taylor_order: int = 2):
         if method not in METHODS:
             raise InputError(f"interpolation method must be one of {METHODS}, got {method!r}")
+        if isinstance(toolpath, NurbsCurve):
+            toolpath = DoubleSpline(toolpath)
+        if not isinstance(toolpath, DoubleSpline):
+            raise InputError(f"toolpath must be a DoubleSpline or NurbsCurve, got {type(toolpath).__name__}")
         if arc_table is None or getattr(arc_table, "s", None) is None:
             raise InputError("the toolpath has no arc-length table (u_i, s_i); compute it with "
                              "geometry.arc_length(curve, eps) or load a toolpath document that carries one")
+        curve = toolpath.tool_tip
+        self.toolpath = toolpath
         self.curve = curve
         self.arc_table = arc_table
         self.method = method
@@ -160,12 +167,8 @@ class Interpolator:
                 abs(u_tab[-1] - self.domain[1]) > 1e-12 * max(1.0, abs(self.domain[1])):
             raise InputError(f"the arc-length table covers u = [{u_tab[0]!r}, {u_tab[-1]!r}], not the curve "
                              f"domain {self.domain!r}: it belongs to another curve")
-        if axis_curve is not None and tuple(axis_curve.domain) != tuple(self.domain):
-            raise InputError(f"the upper spline's domain {axis_curve.domain!r} differs from the lower spline's "
-                             f"{self.domain!r}")
-        if axis_curve is not None and (axis_curve.dimension != 3 or curve.dimension != 3):
-            raise InputError("tool orientation needs 3-D lower and upper splines")
-        self.axis_curve = axis_curve
+        if taylor_order not in (1, 2):
+            raise InputError(f"taylor_order must be 1 or 2, got {taylor_order!r}")
         self.taylor_order = taylor_order
         self.fcp = None
         if method == "fcp":
@@ -176,15 +179,35 @@ class Interpolator:
                 fcp = fit_feed_correction(curve, arc_table, eps_mse)
             if not isinstance(fcp, FeedCorrectionPolynomial):
                 raise InputError(f"fcp must be a FeedCorrectionPolynomial, got {type(fcp).__name__}")
-            if abs(fcp.length - self.length) > 1e-9 * self.length:
-                raise InputError(f"the feed correction polynomial ends at s = {fcp.length!r} mm but the path is "
-                                 f"{self.length!r} mm long: it was fitted to another table")
+            if abs(fcp.length - self.length) > 1e-9 * self.length or fcp.s_breaks[0] != 0.0:
+                raise InputError(f"the feed correction polynomial covers s = [{fcp.s_breaks[0]!r}, {fcp.length!r}] mm "
+                                 f"but the path runs over [0, {self.length!r}] mm: it was fitted to another table")
             if any(abs(a - b) > 1e-12 * max(1.0, abs(b)) for a, b in zip(fcp.domain, self.domain)):
                 raise InputError(f"the feed correction polynomial maps onto u = {fcp.domain!r}, not the curve "
                                  f"domain {self.domain!r}")
             self.fcp = fcp
         self._natural = NaturalInterpolation(self.domain, self.length)
         self.stepper()  # validates the method's own inputs (e.g. the knot-span table) up front
+
+    @classmethod
+    def from_document(cls, document, method: str = "fcp", *, eps_mse: float | None = None,
+                      taylor_order: int = 2) -> "Interpolator":
+        """Interpolator of a toolpath document (``ToolpathDocument``).
+
+        For ``fcp`` the document's ``feed_correction`` section is used unless ``eps_mse`` asks for
+        a new fit. Raises InputError when the document carries no arc-length table.
+        """
+        table = getattr(document, "arc_length", None)
+        if table is None:
+            raise InputError("the toolpath document has no arc_length table (u_i, s_i); add it before "
+                             "interpolating (ToolpathDocument.with_arc_length(eps))")
+        fcp = None
+        if method == "fcp" and eps_mse is None:
+            section = getattr(document, "feed_correction", None)
+            if section is None:
+                raise InputError("the toolpath document has no feed_correction section; pass eps_mse to fit one")
+            fcp = FeedCorrectionPolynomial.from_dict(section)
+        return cls(document.spline(), table, method, fcp=fcp, eps_mse=eps_mse, taylor_order=taylor_order)
 
     # -- per step -----------------------------------------------------------------------------
     def stepper(self):
@@ -278,11 +301,6 @@ class Interpolator:
     def pose(self, u):
         """(C(u), O(u) or None): tool tip [mm] and unit tool axis; vectorized over u."""
         position = self.curve(u)
-        if self.axis_curve is None:
+        if not self.toolpath.has_orientation:
             return position, None
-        axis = self.axis_curve(u) - position
-        norm = np.linalg.norm(axis, axis=-1, keepdims=True)
-        bad = np.flatnonzero(~(norm.reshape(-1) > 0))
-        if bad.size:
-            raise DomainError(f"upper and lower splines meet at sample {int(bad[0])}: the tool axis is undefined")
-        return position, axis / norm
+        return position, self.toolpath.orientation(u, 0)[0]
