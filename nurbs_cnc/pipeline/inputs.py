@@ -1,5 +1,5 @@
-"""Where a run's toolpath comes from: a toolpath JSON document, a built-in example, or a CL
-file to fit (the fitter stage)."""
+"""Where a run's toolpath comes from: a toolpath JSON document, a built-in example, or CL data
+to fit (the fitter stage: nurbs_cnc.io.cl_files + nurbs_cnc.core.fitting)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -7,46 +7,38 @@ from pathlib import Path
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.io.toolpath_document import ToolpathDocument
 
-__all__ = ["fit_cl_text", "load_toolpath"]
+__all__ = ["fit_cl", "load_toolpath"]
 
 
-def fit_cl_text(text: str, source_id: str, fmt: str | None = None) -> tuple[ToolpathDocument, dict]:
-    """Fit CL data (CSV / APT / G-code text) -> (toolpath document, JSON-able fit report).
+def fit_cl(cl, *, fcp_eps: float = 1e-12, source: str | None = None) -> ToolpathDocument:
+    """Fit CL data (CLData or (positions, tool_axes)) -> toolpath document with the arc-length
+    table, fit report and FCP. A fit that misses its tolerances raises ConvergenceError (the
+    best fit travels as ``error.best``)."""
+    from nurbs_cnc.core.fitting import fit_toolpath
 
-    Uses the fitting core (nurbs_cnc.core.fitting.fit_toolpath) and the CL readers
-    (nurbs_cnc.io.cl_files)."""
-    try:
-        from nurbs_cnc.core.fitting import fit_toolpath
-        from nurbs_cnc.io import cl_files
-    except ImportError as error:
-        raise InputError(f"fitting CL data needs the fitting core, which is not available here: {error}") from None
-    cl = cl_files.parse_cl(text, fmt=fmt, source=source_id) if hasattr(cl_files, "parse_cl") else \
-        cl_files.read_cl_text(text, source_id)
-    result = fit_toolpath(cl)
-    document = result.to_document() if hasattr(result, "to_document") else \
-        ToolpathDocument.from_spline(result.spline, source={"id": source_id})
-    report = result.report.to_dict() if hasattr(result.report, "to_dict") else dict(result.report)
-    return document, report
+    result = fit_toolpath(cl).raise_for_status()
+    return result.to_document(fcp_eps=fcp_eps, **({"source": {"id": source}} if source else {}))
 
 
-def load_toolpath(spec: str) -> ToolpathDocument:
-    """A toolpath from ``spec``: a .json toolpath document, an example name (nurbs-cnc example),
-    or a CL file (fitted)."""
+def load_toolpath(spec: str, *, fcp_eps: float = 1e-12, machine=None) -> ToolpathDocument:
+    """A toolpath from ``spec``: a .json toolpath document, a CL file (CSV / APT / G-code,
+    fitted), or a built-in example name (see ``nurbs-cnc example``)."""
     path = Path(spec)
     if path.suffix.lower() == ".json":
         return ToolpathDocument.from_file(path)
     if path.is_file():
-        document, _ = fit_cl_text(path.read_text(encoding="utf-8"), path.name)
-        return document
-    try:
-        from nurbs_cnc import examples
-    except ImportError:
-        examples = None
-    if examples is not None and spec in examples.available():
+        from nurbs_cnc.io.cl_files import read_cl
+
+        return fit_cl(read_cl(path, machine=machine), fcp_eps=fcp_eps)
+    from nurbs_cnc import examples
+
+    if spec in examples.available():
         built = examples.build(spec)
         if isinstance(built, ToolpathDocument):
             return built
-        document, _ = fit_cl_text(built, spec)
-        return document
-    known = ", ".join(examples.available()) if examples is not None else "none"
-    raise InputError(f"toolpath {spec!r} is neither a file nor a built-in example (examples: {known})")
+        from nurbs_cnc.io.cl_files import detect_format, parse_cl
+
+        fmt = detect_format(Path(spec), built)
+        return fit_cl(parse_cl(built, fmt, source=spec, machine=machine), fcp_eps=fcp_eps, source=spec)
+    raise InputError(f"toolpath {spec!r} is not a file or a built-in example "
+                     f"(examples: {', '.join(examples.available()) or 'none'})")

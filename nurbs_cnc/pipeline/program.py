@@ -7,25 +7,18 @@ The graph does the same steps in its nodes (fitter: FCP attached to the document
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from nurbs_cnc.core.errors import InputError
-from nurbs_cnc.core.feed import AxisLimits, FeedLimits, FeedProfile, FeedScheduler, drive_constraint_curve
+from nurbs_cnc.core.feed import FeedLimits, FeedProfile
+from nurbs_cnc.core.feed.schedule import schedule_toolpath
 from nurbs_cnc.core.interpolation.fcp import FeedCorrectionPolynomial
-from nurbs_cnc.core.kinematics import kinematics_for, to_arc_length
 from nurbs_cnc.core.machine import Machine, load_machine
 from nurbs_cnc.io.toolpath_document import ToolpathDocument
 from nurbs_cnc.pipeline.config import RunConfig
 
-__all__ = ["RunProgram", "attach_feed_correction", "prepare_program", "schedule_feed", "feed_correction_of"]
-
-# Constraint-curve grid spacing [mm]; the planner's profile is checked densely by the feed core.
-GRID_SPACING = 0.1
-MIN_GRID = 500
-
+__all__ = ["RunProgram", "attach_feed_correction", "feed_correction_of", "feed_limits", "prepare_program",
+           "schedule_feed"]
 
 @dataclass(frozen=True)
 class RunProgram:
@@ -59,37 +52,17 @@ def attach_feed_correction(toolpath: ToolpathDocument, eps_mse: float = 1e-12,
     return doc
 
 
-def _tip_derivatives(toolpath: ToolpathDocument, u: np.ndarray) -> np.ndarray:
-    D = toolpath.spline().tool_tip.derivatives(u, 3)              # (4, N, d)
-    if D.shape[2] == 2:
-        D = np.concatenate([D, np.zeros(D.shape[:2] + (1,))], axis=2)
-    return D
+def feed_limits(machine: Machine, config: RunConfig) -> FeedLimits:
+    return FeedLimits(V_max=config.v_max, A_max=config.a_max, J_max=config.j_max, chord_error=config.chord_error,
+                      Ts=machine.sample_time, k_star=config.k_star)
 
 
-def schedule_feed(toolpath: ToolpathDocument, machine: Machine | str, config: RunConfig,
-                  fcp: FeedCorrectionPolynomial | None = None):
-    """Constraint curve of ``toolpath`` on ``machine`` and the planned profile (ScheduleResult).
-
-    Axis derivatives in arc length come from the analytic IK derivatives (Eq. 4.44-4.54) at
-    u(s) = FCP(s) on a uniform s-grid; curvature from the tool tip (Eq. 3.68).
-    """
+def schedule_feed(toolpath: ToolpathDocument, machine: Machine | str, config: RunConfig):
+    """The feed core's schedule of ``toolpath`` on ``machine`` under ``config``'s limits
+    (ScheduleResult; nurbs_cnc.core.feed.schedule)."""
     machine = machine if isinstance(machine, Machine) else load_machine(machine)
-    fcp = fcp or feed_correction_of(toolpath)
-    S = fcp.length
-    n = max(MIN_GRID, int(math.ceil(S / GRID_SPACING)) + 1)
-    s = np.linspace(0.0, S, n)
-    u = fcp(s)
-    C_derivs = _tip_derivatives(toolpath, u)
-    spline = toolpath.spline()
-    O_derivs = spline.orientation(u, 3) if spline.has_orientation else None
-    kin = kinematics_for(machine)
-    ik = kin.inverse_derivatives(C_derivs, O_derivs, branch=config.branch, check_strokes=config.check_strokes)
-    Q = to_arc_length(ik.derivatives, C_derivs)
-    kappa = spline.tool_tip.curvature(u)
-    limits = FeedLimits(V_max=config.v_max, A_max=config.a_max, J_max=config.j_max,
-                        chord_error=config.chord_error, Ts=machine.sample_time, k_star=config.k_star)
-    curve = drive_constraint_curve(s, Q[1], Q[2], Q[3], kappa, AxisLimits.from_machine(machine), limits)
-    return FeedScheduler(profile=config.profile).plan(curve)
+    return schedule_toolpath(toolpath, machine, feed_limits(machine, config), profile=config.profile,
+                             branch=config.branch)
 
 
 def prepare_program(toolpath: ToolpathDocument, config: RunConfig, profile: FeedProfile | None = None) -> RunProgram:
@@ -100,7 +73,7 @@ def prepare_program(toolpath: ToolpathDocument, config: RunConfig, profile: Feed
     doc = attach_feed_correction(toolpath, config.eps_mse)
     fcp = feed_correction_of(doc)
     if profile is None:
-        result = schedule_feed(doc, machine, config, fcp)
+        result = schedule_feed(doc, machine, config)
         profile, summary = result.profile, result.summary()
     else:
         summary = {}
