@@ -277,27 +277,31 @@ def _cubic_root(c3: np.ndarray, c1: np.ndarray, c0: np.ndarray) -> np.ndarray:
 
 
 def _drive_limits(aQs, aQss, aQsss, axes: AxisLimits, A, J):
-    """Per-point feed limits of the drives for tangential |s''| <= A, |s'''| <= J (A, J (N,)).
+    """Feed limits of the drives for tangential |s''| <= A, |s'''| <= J.
 
-    Returns (velocity, acceleration, jerk) limits (N,) and their binding axes (N,) each.
+    aQs, aQss, aQsss: (N, n_axes) absolute axis derivatives; A, J: (m,) tangential bounds.
+    Returns (velocity (N,), acceleration (m, N), jerk (m, N)), each with its binding axes.
     """
     v, a, j = axes.velocity, axes.acceleration, axes.jerk
-    A = A[:, None]
-    J = J[:, None]
+    A = np.asarray(A, dtype=float)[:, None, None]
+    J = np.asarray(J, dtype=float)[:, None, None]
     with np.errstate(divide="ignore", invalid="ignore"):
-        vel = np.where(aQs > 0, v / aQs, np.inf)                                       # Eq. 4.56
+        vel = np.where(aQs > 0, v / aQs, np.inf)                                          # Eq. 4.56
         room = a - aQs * A
-        acc = np.where(room <= 0, 0.0, np.where(aQss > 0, np.sqrt(room / aQss), np.inf))  # Eq. 4.76
-    c0 = aQs * J / j - 1.0
-    jerk = np.zeros_like(vel)
+        acc = np.where(room <= 0, 0.0, np.where(aQss > 0, np.sqrt(room / aQss), np.inf))   # Eq. 4.76
+    c0 = np.broadcast_to(aQs * J / j - 1.0, acc.shape)
+    c1 = np.broadcast_to(3.0 * aQss * A / j, acc.shape)
+    c3 = np.broadcast_to(aQsss / j, acc.shape)
+    jerk = np.zeros(acc.shape)
     ok = c0 < 0
-    jerk[ok] = _cubic_root((aQsss / j)[ok], (3.0 * aQss * A / j)[ok], c0[ok])         # Eq. 4.77
-    out = []
-    for per_axis in (vel, acc, jerk):
-        index = np.argmin(per_axis, axis=1)
-        value = np.take_along_axis(per_axis, index[:, None], axis=1)[:, 0]
-        out.append((value, np.where(np.isfinite(value), index, -1)))
-    return out
+    jerk[ok] = _cubic_root(c3[ok], c1[ok], c0[ok])                                        # Eq. 4.77
+
+    def reduce(per_axis):
+        index = np.argmin(per_axis, axis=-1)
+        value = np.take_along_axis(per_axis, index[..., None], axis=-1)[..., 0]
+        return value, np.where(np.isfinite(value), index, -1)
+
+    return reduce(vel), reduce(acc), reduce(jerk)
 
 
 def _check_shapes(s, Q_s, Q_ss, Q_sss, curvature, n_axes):
@@ -360,6 +364,49 @@ def geometric_limits(curvature: np.ndarray, limits: FeedLimits) -> tuple[np.ndar
     return curv, chord
 
 
+@dataclass(frozen=True)
+class PointLimits:
+    """Per-point limits from :func:`point_limits` (no grid attached); N points, m scales."""
+
+    cruise: np.ndarray          # (N,) scale-0 envelope
+    ladder: np.ndarray          # (m, N)
+    table: np.ndarray           # (len(CONSTRAINTS), N) at scale 1
+    active_axis: dict           # drive constraint -> (N,) binding axis at scale 1
+
+    def take(self, index) -> "PointLimits":
+        return PointLimits(self.cruise[index], self.ladder[:, index], self.table[:, index],
+                           {k: v[index] for k, v in self.active_axis.items()})
+
+    @staticmethod
+    def concatenate(parts) -> "PointLimits":
+        return PointLimits(np.concatenate([p.cruise for p in parts]), np.concatenate([p.ladder for p in parts], axis=1),
+                           np.concatenate([p.table for p in parts], axis=1),
+                           {k: np.concatenate([p.active_axis[k] for p in parts]) for k in parts[0].active_axis})
+
+
+def point_limits(Q_s, Q_ss, Q_sss, curvature, axes: AxisLimits, limits: FeedLimits) -> PointLimits:
+    """Every limit at each point from its axis derivatives in arc length and its curvature (the
+    arrays of :func:`drive_constraint_curve`, already validated); points are independent."""
+    aQs, aQss, aQsss = np.abs(Q_s), np.abs(Q_ss), np.abs(Q_sss)
+    n = aQs.shape[0]
+    curv, chord = geometric_limits(curvature, limits)
+    geometric = np.minimum(np.minimum(curv, chord), limits.V_max)
+    # One pass over the scales 1, the ladder, 0 (cruise: Eq. 4.56, 4.60, 4.64, no s'' or s''').
+    scales = np.concatenate([[1.0], limits.scales, [0.0]])
+    (vel, vel_ax), (acc, acc_ax), (jerk, jerk_ax) = _drive_limits(aQs, aQss, aQsss, axes, scales * limits.A_max,
+                                                                  scales * limits.J_max)
+    rows = np.minimum(np.minimum(acc, jerk), np.minimum(geometric, vel))
+    table = np.vstack([np.full(n, limits.V_max), vel, acc[0], jerk[0], curv, chord])
+    return PointLimits(cruise=rows[-1], ladder=rows[1:-1], table=table,
+                       active_axis={"velocity": vel_ax, "acceleration": acc_ax[0], "jerk": jerk_ax[0]})
+
+
+def curve_from_points(s, points: PointLimits, axes: AxisLimits, limits: FeedLimits) -> ConstraintCurve:
+    """The ConstraintCurve of per-point limits on the grid s."""
+    return ConstraintCurve(s, points.cruise, limits.A_max, limits.J_max, scales=limits.scales, ladder=points.ladder,
+                           limits=points.table, active_axis=points.active_axis, axis_names=axes.names, Ts=limits.Ts)
+
+
 def drive_constraint_curve(s, Q_s, Q_ss, Q_sss, curvature, axes: AxisLimits, limits: FeedLimits) -> ConstraintCurve:
     """Constraint curve of a toolpath from its axis derivatives in arc length.
 
@@ -375,26 +422,4 @@ def drive_constraint_curve(s, Q_s, Q_ss, Q_sss, curvature, axes: AxisLimits, lim
     """
     check_tangential_limits(axes, limits)
     s, aQs, aQss, aQsss, kappa = _check_shapes(s, Q_s, Q_ss, Q_sss, curvature, len(axes.names))
-    n = s.size
-    curv, chord = geometric_limits(kappa, limits)
-    geometric = np.minimum(np.minimum(curv, chord), limits.V_max)
-
-    def at_scale(scale: float):
-        return _drive_limits(aQs, aQss, aQsss, axes, np.full(n, scale * limits.A_max), np.full(n, scale * limits.J_max))
-
-    (vel, vel_ax), (acc0, _), (jerk0, _) = at_scale(0.0)
-    cruise = np.minimum.reduce([geometric, vel, acc0, jerk0])        # Eq. 4.56, 4.60, 4.64
-    (_, _), (acc, acc_ax), (jerk, jerk_ax) = at_scale(1.0)
-    table = np.vstack([np.full(n, limits.V_max), vel, acc, jerk, curv, chord])
-    ladder = np.empty((len(limits.scales), n))
-    for k, scale in enumerate(limits.scales):
-        if scale == 1.0:
-            ladder[k] = table.min(axis=0)
-        elif scale == 0.0:
-            ladder[k] = cruise
-        else:
-            (_, _), (acc_k, _), (jerk_k, _) = at_scale(scale)
-            ladder[k] = np.minimum.reduce([geometric, vel, acc_k, jerk_k])
-    return ConstraintCurve(s, cruise, limits.A_max, limits.J_max, scales=limits.scales, ladder=ladder, limits=table,
-                           active_axis={"velocity": vel_ax, "acceleration": acc_ax, "jerk": jerk_ax},
-                           axis_names=axes.names, Ts=limits.Ts)
+    return curve_from_points(s, point_limits(aQs, aQss, aQsss, kappa, axes, limits), axes, limits)

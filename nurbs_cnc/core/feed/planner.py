@@ -141,13 +141,13 @@ class _Node:
 class _Plan:
     """Leveling of one plateau partition with per-plateau scales; see the module docstring."""
 
-    def __init__(self, curve: ConstraintCurve, shape: str):
+    def __init__(self, curve: ConstraintCurve, shape: str, caps: list[_RangeMin] | None = None):
         self.s = curve.s.tolist()
         self.shape = shape
         self.factor = RAMP_FACTOR[shape]
         self.scales = curve.scales
         self.A_max, self.J_max = curve.A_max, curve.J_max
-        self.caps = [_RangeMin(row) for row in curve.ladder]
+        self.caps = caps if caps is not None else [_RangeMin(row) for row in curve.ladder]
         self.backtracks = 0
         self.merges = 0
 
@@ -465,9 +465,10 @@ class FeedScheduler:
                              f"s = {curve.s[i]:.6g} mm; add smaller scales")
         envelope = np.minimum(curve.feed[:-1], curve.feed[1:])
         best, candidates = None, {}
+        caps = [_RangeMin(row) for row in curve.ladder]
         for ratio in self.ratios:
             runs = _partition(envelope, ratio)
-            plan = _Plan(curve, self.profile)
+            plan = _Plan(curve, self.profile, caps)
             trials = []
 
             def attempt(scales):

@@ -24,7 +24,7 @@ def check_planned(result, *, tol: float = 1e-9) -> dict:
     # Inside each transition, under the ladder row of the scale it was sized with, and within its A, J.
     scales = np.asarray(curve.scales)
     for seg in profile.segments:
-        inside = (t >= seg.t0) & (t <= seg.t1)
+        inside = (t >= seg.t0) & (t < seg.t1)          # at t1 the next piece applies
         if seg.kind == "cruise":
             assert np.allclose(f[inside], seg.f0, rtol=1e-9, atol=1e-9)
             continue
