@@ -1,0 +1,173 @@
+"""Feed scheduling benchmark (thesis Sec. 4.7): cycle time and schedule compute time.
+
+For the 5-axis spiral of Eq. 4.96 and a stand-in for the fan (the thesis does not list its 89
+points; a four-petal rose of the same 125 mm x 125 mm size and ~602 mm length, quintic with 55
+control points as in Sec. 4.7), in one run:
+
+* cycle time of our limited-jerk and smooth profiles,
+* against TOPP-RA (toppra; same drive velocity / acceleration limits, V_max and A_max on the
+  path speed, the geometric feed limits; it ignores jerk, so it is a lower bound),
+* against a constant-feed profile (our planner held to a single plateau: one feed for the whole
+  path, jerk-limited start and stop, under the same constraints),
+* with the thesis' constraint curve alone (transitions always at A_max, J_max; scales = (1,)),
+* against the thesis' reported figures,
+* the schedule compute time (constraint curve + planning; the thesis: 7.61 s in MATLAB, fan),
+* the largest drive usage of the 1 ms axis references (numerical derivatives, Eq. 4.93-4.94).
+
+Targets: <= 1.5x TOPP-RA with jerk honoured; spiral schedule < 1 s.
+Run: .venv/bin/python test/benchmarks/bench_feed.py
+"""
+from __future__ import annotations
+
+import dataclasses
+import logging
+import time
+
+import numpy as np
+from scipy.interpolate import make_lsq_spline
+
+from nurbs_cnc.core.errors import NurbsCncError
+from nurbs_cnc.core.feed import ConstraintCurve, FeedLimits, FeedScheduler
+from nurbs_cnc.core.feed.schedule import ArcLengthInverse, schedule_toolpath, toolpath_constraint_curve
+from nurbs_cnc.core.geometry import DoubleSpline, NurbsCurve, arc_length
+from nurbs_cnc.core.kinematics import kinematics_for
+from nurbs_cnc.core.machine import load_machine
+from nurbs_cnc.io.toolpath_document import ToolpathDocument
+
+THESIS = {
+    "spiral": {"duration_s": 4.19},
+    "fan": {"duration_s": 6.795, "constant_20_s": 30.16, "constant_50_s": 12.17, "matlab_schedule_s": 7.61},
+}
+
+
+def _knots(n: int, p: int) -> np.ndarray:
+    return np.concatenate([np.zeros(p + 1), np.linspace(0.0, 1.0, n - p + 1)[1:-1], np.ones(p + 1)])
+
+
+def spiral_document() -> ToolpathDocument:
+    """Eq. 4.96 over [0, 4 pi], 100 points, 21 control points, quintic; tool axis 10 mm."""
+    u = np.linspace(0.0, 4.0 * np.pi, 100)
+    tip = np.column_stack([15 * np.cos(u) + 5 * np.sin(u), 15 * np.sin(u) - 5 * np.cos(u), 15 * u])
+    A, C = -np.arccos(np.sin(u) / np.sqrt(5.0)), -np.arctan(np.cos(u) / np.sqrt(5.0))
+    O = np.column_stack([np.sin(A) * np.sin(C), np.sin(A) * np.cos(C), np.cos(A)])
+    x, knots = u / u[-1], _knots(21, 5)
+    lower = NurbsCurve(make_lsq_spline(x, tip, knots, k=5).c, knots, 5)
+    upper = NurbsCurve(make_lsq_spline(x, tip + 10.0 * O, knots, k=5).c, knots, 5)
+    return ToolpathDocument.from_spline(DoubleSpline(lower, upper), source="spiral_eq_4_96",
+                                        arc_length=arc_length(lower, 1e-12))
+
+
+def fan_document() -> ToolpathDocument:
+    """Four-petal rose r = a cos 2 theta, a = 62.5 mm, centred in the X-Y table; 55 control points."""
+    theta = np.pi / 4 + np.linspace(0.0, 2.0 * np.pi, 4001)
+    r = 62.5 * np.cos(2.0 * theta)
+    P = np.column_stack([150.0 + r * np.cos(theta), 150.0 + r * np.sin(theta)])
+    d = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))])
+    knots = _knots(55, 5)
+    tip = NurbsCurve(make_lsq_spline(d / d[-1], P, knots, k=5).c, knots, 5)
+    return ToolpathDocument.from_spline(DoubleSpline(tip), source="fan_stand_in_rose",
+                                        arc_length=arc_length(tip, 1e-12))
+
+
+CASES = {
+    "spiral": (spiral_document, "five_axis_trt", FeedLimits(V_max=250.0, A_max=1000.0, J_max=1.0e4)),
+    "fan": (fan_document, "xy_table",
+            FeedLimits(V_max=200.0, A_max=4905.0, J_max=5.0e4, chord_error=1e-3, Ts=1e-3, k_star=2.0)),
+}
+
+
+def axis_samples(document, machine, s):
+    spline = document.spline()
+    u = ArcLengthInverse(spline.tool_tip, document.arc_length)(s)
+    C = spline.position(u)
+    if C.shape[1] == 2:
+        C = np.column_stack([C, np.zeros(len(u))])
+    O = spline.orientation(u, 0)[0] if spline.has_orientation else None
+    return kinematics_for(machine).inverse(C, O).Q
+
+
+def drive_usage(document, machine, profile, Ts=1e-3) -> float:
+    """Largest |derivative| / limit of the axis references at Ts (Eq. 4.93-4.94)."""
+    _, s = profile.sample(Ts)
+    Q = axis_samples(document, machine, s)
+    v = (Q[2:] - Q[:-2]) / (2 * Ts)
+    a = (v[2:] - v[:-2]) / (2 * Ts)
+    j = (a[2:] - a[:-2]) / (2 * Ts)
+    return max(float((np.abs(x).max(axis=0) / np.array(machine.limits(k))).max())
+               for x, k in ((v, "velocity"), (a, "acceleration"), (j, "jerk")))
+
+
+def toppra_time(document, machine, limits: FeedLimits, curve: ConstraintCurve) -> tuple[float, float]:
+    """TOPP-RA duration with the drive velocity and acceleration limits, V_max / A_max on the path
+    speed (a virtual axis equal to s) and the geometric limits as a varying speed limit."""
+    import toppra as ta
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
+
+    logging.getLogger("toppra").setLevel(logging.ERROR)
+    S = curve.length
+    ss = np.linspace(0.0, S, 2001)
+    path = ta.SplineInterpolator(ss, np.column_stack([axis_samples(document, machine, ss), ss]))
+    n = len(machine.axes)
+    v = np.array(list(machine.limits("velocity")) + [np.inf])
+    a = np.array(list(machine.limits("acceleration")) + [limits.A_max])
+    rows = curve.limits
+    geometric = np.minimum.reduce([rows[0], rows[4], rows[5]])      # V_max, curvature, chord
+
+    def vlim(s):
+        out = np.column_stack([-v, v]).astype(float)
+        g = float(np.interp(s, curve.s, geometric))
+        out[n] = (-g, g)
+        return out
+
+    started = time.perf_counter()
+    for points in (1000, 1500, 800, 1200, 600):       # seidel can fail on some grids ("not controllable")
+        instance = algo.TOPPRA([constraint.JointVelocityConstraintVarying(vlim),
+                                constraint.JointAccelerationConstraint(np.column_stack([-a, a]))],
+                               path, gridpoints=np.linspace(0.0, S, points), parametrizer="ParametrizeConstAccel")
+        trajectory = instance.compute_trajectory(0.0, 0.0)
+        if trajectory is not None:
+            return float(trajectory.duration), time.perf_counter() - started
+    return float("nan"), time.perf_counter() - started
+
+
+def best_of(fn, repeat=3):
+    times, value = [], None
+    for _ in range(repeat):
+        started = time.perf_counter()
+        value = fn()
+        times.append(time.perf_counter() - started)
+    return value, min(times)
+
+
+def main() -> None:
+    print(f"{'case':8s} {'profile':22s} {'T [s]':>8s} {'TOPP-RA':>8s} {'ratio':>6s} {'const':>8s} "
+          f"{'thesis':>7s} {'sched [s]':>9s} {'usage':>6s}")
+    for name, (build, machine_name, limits) in CASES.items():
+        document, machine = build(), load_machine(machine_name)
+        curve = toolpath_constraint_curve(document, machine, limits)
+        topp, topp_cpu = toppra_time(document, machine, limits, curve)
+        constant = FeedScheduler(level_ratio=1e12).plan(curve)
+        rows = [("limited-jerk", limits), ("smooth", limits),
+                ("limited-jerk, thesis", dataclasses.replace(limits, scales=(1.0,)))]
+        for label, lim in rows:
+            shape = label.split(",")[0]
+            try:
+                result, cpu = best_of(lambda: schedule_toolpath(document, machine, lim, profile=shape))
+            except NurbsCncError as error:
+                print(f"{name:8s} {label:22s} {'-':>8s}  ({str(error)[:70]}...)")
+                continue
+            usage = drive_usage(document, machine, result.profile, machine.sample_time)
+            print(f"{name:8s} {label:22s} {result.duration:8.3f} {topp:8.3f} {result.duration / topp:6.2f} "
+                  f"{constant.duration:8.3f} {THESIS[name]['duration_s']:7.3f} {cpu:9.3f} {usage:6.3f}")
+        print(f"{'':8s} constant feed {constant.plateaus[0].feed:.2f} mm/s; {curve.s.size} grid points; "
+              f"TOPP-RA compute {topp_cpu:.3f} s; length {curve.length:.3f} mm")
+    fan = THESIS["fan"]
+    print(f"thesis fan: {fan['duration_s']} s multi-segment, {fan['constant_20_s']} s at 20 mm/s, "
+          f"{fan['constant_50_s']} s at 50 mm/s, schedule {fan['matlab_schedule_s']} s (MATLAB, 2.16 GHz laptop); "
+          "our fan is a stand-in of the same size, not the thesis' geometry")
+    print("targets: ratio <= 1.5 (jerk honoured, TOPP-RA ignores it); spiral schedule < 1 s; usage <= 1.01")
+
+
+if __name__ == "__main__":
+    main()
