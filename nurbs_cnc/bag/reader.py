@@ -13,6 +13,7 @@ from typing import Iterable, Iterator
 
 from mcap.reader import SeekingReader
 
+from nurbs_cnc.bag.chunks import ordered_messages
 from nurbs_cnc.bag.metadata import (FILE_NAME as METADATA_FILE, BagMetadata, FileInformation,
                                     TopicInformation, TopicMetadata, read_metadata)
 from nurbs_cnc.bag.qos import QosProfile, profiles_from_yaml
@@ -131,26 +132,34 @@ class BagReader:
                 raise InputError(f"{self.bag_dir}: no topic {sorted(unknown)} in the bag; "
                                  f"topics: {sorted(self.topics)}")
         if self.complete:
-            source = self._indexed_messages(wanted, start_ns, end_ns)
-        else:
-            source = iter_scanned_messages(self.mcap_path)
-        for channel, message in source:
+            yield from self._indexed_messages(wanted, start_ns, end_ns)
+            return
+        for channel, message in iter_scanned_messages(self.mcap_path):
             if wanted is not None and channel.topic not in wanted:
                 continue
-            if not self.complete and ((start_ns is not None and message.log_time < start_ns)
-                                      or (end_ns is not None and message.log_time >= end_ns)):
+            if (start_ns is not None and message.log_time < start_ns) or (
+                    end_ns is not None and message.log_time >= end_ns):
                 continue
             yield BagMessage(channel.topic, message.data, message.log_time, message.publish_time,
                              message.sequence)
 
     def _indexed_messages(self, wanted, start_ns, end_ns):
+        summary = self._summary
+        channels = summary.channels
         # A stream of its own: several iterations may be open at once.
         with open(self.mcap_path, "rb") as stream:
-            reader = SeekingReader(stream)
-            for _, channel, message in reader.iter_messages(
-                    topics=None if wanted is None else sorted(wanted), log_time_order=True,
-                    starting_at=start_ns, ending_before=end_ns):
-                yield channel, message
+            if not summary.chunk_indexes:  # an unchunked file: the mcap library's linear reader
+                for _, channel, message in SeekingReader(stream).iter_messages(
+                        topics=None if wanted is None else sorted(wanted), log_time_order=True,
+                        starting_at=start_ns, ending_before=end_ns):
+                    yield BagMessage(channel.topic, message.data, message.log_time,
+                                     message.publish_time, message.sequence)
+                return
+            ids = None if wanted is None else {i for i, c in channels.items() if c.topic in wanted}
+            topic_of = {i: c.topic for i, c in channels.items()}
+            for channel_id, sequence, log_time, publish_time, data in ordered_messages(
+                    stream, summary.chunk_indexes, ids, start_ns, end_ns):
+                yield BagMessage(topic_of[channel_id], data, log_time, publish_time, sequence)
 
     def close(self) -> None:
         """Nothing stays open between calls; kept for the context-manager protocol."""

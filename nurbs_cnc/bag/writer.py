@@ -7,23 +7,22 @@ message type (encoding ``ros2msg``, see :mod:`nurbs_cnc.bag.schema`); one channe
 publish time; chunks with message indexes; a ``rosbag2`` metadata record holding the
 serialized bag metadata; the summary (schemas, channels, statistics, chunk and metadata indexes).
 
-Crash safety: every chunk goes to the operating system as soon as it is complete (the file is
-unbuffered at that level), and an open chunk is closed once it spans ``chunk_interval`` seconds
-of receive time, so a killed recorder loses at most the last chunk; see
-:mod:`nurbs_cnc.bag.recovery`. The summary and ``metadata.yaml`` are written on :meth:`close`.
+Crash safety: each chunk goes to the operating system in one write as soon as it is complete
+(see :mod:`nurbs_cnc.bag.mcap_file`), and an open chunk is closed once it spans
+``chunk_interval`` seconds of receive time, so a killed recorder loses at most the last chunk;
+see :mod:`nurbs_cnc.bag.recovery`. The summary and ``metadata.yaml`` are written on
+:meth:`BagWriter.close`.
 """
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping, Sequence
 
-from mcap.writer import CompressionType, Writer as McapWriter
-
 from nurbs_cnc import __version__
 from nurbs_cnc.bag.metadata import (BagMetadata, FileInformation, TopicInformation, TopicMetadata,
                                     write_metadata)
+from nurbs_cnc.bag.mcap_file import McapFileWriter
 from nurbs_cnc.bag.qos import QosProfile, profiles_to_yaml
 from nurbs_cnc.bag.schema import MessageDefinition, MessageDefinitionCache, canonical_type_name
 from nurbs_cnc.core.errors import InputError
@@ -31,7 +30,7 @@ from nurbs_cnc.core.errors import InputError
 PROFILE = "ros2"
 MESSAGE_ENCODING = "cdr"
 METADATA_RECORD = "rosbag2"
-COMPRESSIONS = {"none": CompressionType.NONE, "zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}
+COMPRESSIONS = ("none", "zstd", "lz4")
 #: The chunk size rosbag2's MCAP plugin uses by default (mcap::McapWriterOptions::chunkSize).
 DEFAULT_CHUNK_SIZE = 768 * 1024
 
@@ -52,6 +51,7 @@ class WriterOptions:
 
     compression: chunk compression, 'none', 'zstd' or 'lz4' (stored inside the MCAP file, as
         rosbag2's ``zstd_fast`` preset does; ``compression_format`` in metadata.yaml stays '').
+    compression_level: the compressor's level (None: zstd 3, lz4 0).
     chunk_size: uncompressed bytes [B] after which a chunk is closed.
     chunk_interval: receive-time span [s] after which an open chunk is closed (None: size only);
         bounds what a killed recorder loses.
@@ -61,6 +61,7 @@ class WriterOptions:
     """
 
     compression: str = "none"
+    compression_level: int | None = None
     chunk_size: int = DEFAULT_CHUNK_SIZE
     chunk_interval: float | None = 1.0
     fsync: bool = False
@@ -69,7 +70,7 @@ class WriterOptions:
 
     def __post_init__(self):
         if self.compression not in COMPRESSIONS:
-            raise InputError(f"compression must be one of {sorted(COMPRESSIONS)}, got {self.compression!r}")
+            raise InputError(f"compression must be one of {list(COMPRESSIONS)}, got {self.compression!r}")
         if int(self.chunk_size) < 1024:
             raise InputError(f"chunk_size must be >= 1024 bytes, got {self.chunk_size}")
         if self.chunk_interval is not None and not self.chunk_interval > 0:
@@ -86,39 +87,6 @@ class TopicInfo:
     offered_qos_profiles: Sequence[QosProfile] = ()
     type_description_hash: str | None = None
     definition: MessageDefinition | str | None = None
-
-
-class _ChunkStream:
-    """The byte sink under the MCAP writer: unbuffered (each chunk reaches the OS in one go),
-    tracks the offset the writer asks for, counts writes so the owner sees a chunk land."""
-
-    def __init__(self, path: Path, fsync: bool):
-        self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
-        self._offset = 0
-        self._fsync = fsync
-        self.writes = 0
-
-    def write(self, data) -> int:
-        view = memoryview(data)
-        while view:
-            written = os.write(self._fd, view)
-            view = view[written:]
-        self._offset += len(data)
-        self.writes += 1
-        if self._fsync:
-            os.fsync(self._fd)
-        return len(data)
-
-    def tell(self) -> int:
-        return self._offset
-
-    def flush(self) -> None:
-        pass
-
-    def close(self) -> None:
-        if self._fd >= 0:
-            os.close(self._fd)
-            self._fd = -1
 
 
 class BagWriter:
@@ -140,18 +108,16 @@ class BagWriter:
         self.file_name = f"{stem}_0.mcap"
         self.mcap_path = self.path / self.file_name
         self._definitions = definitions or MessageDefinitionCache()
-        self._stream = _ChunkStream(self.mcap_path, self.options.fsync)
-        self._mcap = McapWriter(self._stream, chunk_size=int(self.options.chunk_size),
-                                compression=COMPRESSIONS[self.options.compression])
-        self._mcap.start(profile=PROFILE, library=_library())
+        self._mcap = McapFileWriter(
+            self.mcap_path, profile=PROFILE, library=_library(), chunk_size=int(self.options.chunk_size),
+            compression="" if self.options.compression == "none" else self.options.compression,
+            compression_level=self.options.compression_level, fsync=self.options.fsync)
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self._topics: dict[str, TopicMetadata] = {}
         self._counts: dict[int, int] = {}
         self._start_ns: int | None = None
         self._end_ns = 0
-        self._chunk_opened_ns: int | None = None
-        self._writes_seen = self._stream.writes
         self._interval_ns = (None if self.options.chunk_interval is None
                              else int(self.options.chunk_interval * 1e9))
         self.metadata: BagMetadata | None = None
@@ -175,7 +141,7 @@ class BagWriter:
             if definition is None:
                 definition = self._definitions.definition(type_name)
             data = definition.data if isinstance(definition, MessageDefinition) else definition.encode()
-            schema_id = self._mcap.register_schema(name=type_name, encoding="ros2msg", data=data)
+            schema_id = self._mcap.add_schema(type_name, "ros2msg", data)
             self._schemas[type_name] = schema_id
         type_hash = topic.type_description_hash
         if type_hash is None:
@@ -184,9 +150,9 @@ class BagWriter:
             except InputError:
                 type_hash = ""
         profiles = list(topic.offered_qos_profiles)
-        channel_id = self._mcap.register_channel(
-            topic=topic.name, message_encoding=MESSAGE_ENCODING, schema_id=schema_id,
-            metadata={"offered_qos_profiles": profiles_to_yaml(profiles), "topic_type_hash": type_hash})
+        channel_id = self._mcap.add_channel(
+            topic.name, MESSAGE_ENCODING, schema_id,
+            {"offered_qos_profiles": profiles_to_yaml(profiles), "topic_type_hash": type_hash})
         self._channels[topic.name] = channel_id
         self._counts[channel_id] = 0
         self._topics[topic.name] = TopicMetadata(topic.name, type_name, MESSAGE_ENCODING, profiles, type_hash)
@@ -212,37 +178,30 @@ class BagWriter:
         if not isinstance(data, (bytes, bytearray, memoryview)):
             raise InputError(f"message data on {topic} must be serialized bytes, got {type(data).__name__}")
         if self._interval_ns is not None:
-            self._close_chunk_if_old(log_time_ns)
-        self._mcap.add_message(channel_id=channel_id, log_time=log_time_ns, data=data,
-                               publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
-                               sequence=sequence & 0xFFFFFFFF)
+            opened = self._mcap.chunk_start_time
+            if opened is not None and log_time_ns - opened >= self._interval_ns:
+                self._mcap.close_chunk()
+        self._mcap.add_message(channel_id, log_time_ns,
+                               log_time_ns if publish_time_ns is None else publish_time_ns,
+                               sequence & 0xFFFFFFFF, data)
         self._counts[channel_id] += 1
         if self._start_ns is None or log_time_ns < self._start_ns:
             self._start_ns = log_time_ns
         if log_time_ns > self._end_ns:
             self._end_ns = log_time_ns
-        if self._chunk_opened_ns is None:
-            self._chunk_opened_ns = log_time_ns
-
-    def _close_chunk_if_old(self, now_ns: int) -> None:
-        if self._stream.writes != self._writes_seen:  # the MCAP writer closed a chunk by size
-            self._writes_seen = self._stream.writes
-            self._chunk_opened_ns = None
-        if self._chunk_opened_ns is not None and now_ns - self._chunk_opened_ns >= self._interval_ns:
-            self.flush()
 
     def flush_if_older_than(self, now_ns: int) -> None:
-        """Close the open chunk if it holds messages received ``chunk_interval`` before ``now_ns``
-        (a recorder calls this while no messages arrive)."""
+        """Close the open chunk if it holds a message received ``chunk_interval`` before
+        ``now_ns`` (a recorder calls this while no messages arrive)."""
         if self._interval_ns is not None and self.metadata is None:
-            self._close_chunk_if_old(now_ns)
+            opened = self._mcap.chunk_start_time
+            if opened is not None and now_ns - opened >= self._interval_ns:
+                self._mcap.close_chunk()
 
     def flush(self) -> None:
         """Close the open chunk now and hand it to the operating system."""
         self._check_open()
-        self._mcap.flush()
-        self._writes_seen = self._stream.writes
-        self._chunk_opened_ns = None
+        self._mcap.close_chunk()
 
     # -- end ------------------------------------------------------------------------------
     def close(self) -> BagMetadata:
@@ -250,12 +209,12 @@ class BagWriter:
         if self.metadata is not None:
             return self.metadata
         try:
-            self._mcap.flush()
+            self._mcap.close_chunk()
             metadata = self._bag_metadata()
             self._mcap.add_metadata(METADATA_RECORD, {"serialized_metadata": metadata.to_yaml(root=False)})
             self._mcap.finish()
         finally:
-            self._stream.close()
+            self._mcap.close()
         write_metadata(self.path, metadata)
         self.metadata = metadata
         return metadata

@@ -97,6 +97,35 @@ def test_mcap_layout_is_rosbag2s(tmp_path, cdr):
         assert all(m.publish_time <= m.log_time for _, _, m in messages)
 
 
+def test_summary_crc_and_offsets_follow_the_mcap_spec(tmp_path, cdr):
+    import struct
+    import zlib
+
+    from mcap.stream_reader import StreamReader
+
+    bag = tmp_path / "run"
+    _write_run(bag, cdr, WriterOptions(compression="zstd", chunk_size=8 * 1024), steps=100)
+    data = (bag / "run_0.mcap").read_bytes()
+    assert data[:8] == data[-8:] == bytes([137, 77, 67, 65, 80, 48, 13, 10])
+    footer = data[-8 - 29:-8]
+    opcode, length, summary_start, offsets_start, crc = struct.unpack("<BQQQI", footer)
+    assert (opcode, length) == (0x02, 20)
+    assert crc == zlib.crc32(data[summary_start:-8 - 4])  # summary up to the footer's crc field
+    with open(bag / "run_0.mcap", "rb") as stream:  # every record, chunk CRCs checked
+        kinds = [type(r).__name__ for r in StreamReader(stream, validate_crcs=True).records]
+    assert kinds[0] == "Header" and kinds[-1] == "Footer"
+    assert kinds.count("Message") == 201
+    groups = {}
+    offset = offsets_start
+    while offset < len(data) - 8 - 29:
+        op, size, group_opcode, start, group_length = struct.unpack_from("<BQBQQ", data, offset)
+        assert op == 0x0E  # summary offset
+        groups[group_opcode] = data[start]  # each group starts with a record of its opcode
+        assert data[start] == group_opcode and start + group_length <= offsets_start
+        offset += 9 + size
+    assert set(groups) == {0x03, 0x04, 0x0B, 0x08, 0x0D}  # schema, channel, statistics, chunk index, metadata index
+
+
 def test_chunks_close_after_chunk_interval(tmp_path, cdr):
     bag = tmp_path / "slow"
     with BagWriter(bag, WriterOptions(chunk_interval=0.5)) as writer:
@@ -147,6 +176,49 @@ def test_reader_returns_what_was_written(tmp_path, cdr):
         with pytest.raises(InputError, match="no topic.*'/nope'"):
             list(reader.messages(topics=["/nope"]))
         assert reader.topics["/cnc/tool_state"].offered_qos_profiles == (STREAM, STREAM)
+
+
+def test_log_time_order_across_overlapping_chunks(tmp_path, cdr):
+    import numpy as np
+
+    rng = np.random.default_rng(11)
+    times = (T0 + np.cumsum(rng.integers(0, 1_000_000, 3000)) + rng.integers(-30_000_000, 30_000_000, 3000))
+    bag = tmp_path / "jitter"
+    payloads = [cdr.string(f"m{k}") for k in range(len(times))]
+    with BagWriter(bag, WriterOptions(chunk_size=2048)) as writer:
+        writer.add_topic(TopicInfo("/a", "std_msgs/msg/String"))
+        writer.add_topic(TopicInfo("/b", "std_msgs/msg/String"))
+        for k, t in enumerate(times.tolist()):
+            writer.write("/a" if k % 3 else "/b", payloads[k], t)
+    expected = sorted(range(len(times)), key=lambda k: (times[k], k))  # stable: ties in file order
+    with BagReader(bag) as reader:
+        assert [m.data for m in reader.messages()] == [payloads[k] for k in expected]
+        window = [m.log_time_ns for m in reader.messages(topics=["/b"], start_ns=int(times[500]),
+                                                         end_ns=int(times[2000]))]
+    wanted = sorted(int(t) for k, t in enumerate(times) if k % 3 == 0 and times[500] <= t < times[2000])
+    assert window == wanted
+
+
+@pytest.mark.parametrize("compressed", [False, True])
+def test_reader_reads_a_bag_the_rosbags_library_wrote(tmp_path, cdr, typestore, compressed):
+    from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
+
+    writer = Writer(tmp_path / "theirs", version=9, storage_plugin=StoragePlugin.MCAP)
+    if compressed:
+        writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+    written = []
+    with writer:
+        a = writer.add_connection("/a", "sensor_msgs/msg/JointState", typestore=typestore)
+        b = writer.add_connection("/b", "std_msgs/msg/String", typestore=typestore)
+        for k in range(5000):
+            connection, data = (a, cdr.joint_state(k)) if k % 4 else (b, cdr.string(str(k)))
+            writer.write(connection, T0 + k * 1000, data)
+            written.append((connection.topic, data, T0 + k * 1000))
+    with BagReader(tmp_path / "theirs") as reader:
+        assert reader.complete
+        assert [(m.topic, m.data, m.log_time_ns) for m in reader.messages()] == written
+        assert reader.topics["/a"].type == "sensor_msgs/msg/JointState"
+        assert reader.topics["/a"].message_count == 3750
 
 
 def test_bad_input_is_refused_and_loses_nothing(tmp_path, cdr):
