@@ -11,7 +11,9 @@ DoubleSpline.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
+import time
 
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
@@ -169,12 +171,9 @@ def schedule_toolpath(toolpath, machine, limits: FeedLimits, *, profile: str = "
                       level_ratio=None, step: float | None = None, points: int | None = None,
                       branch: str = "auto", arc_eps: float = 1e-10) -> ScheduleResult:
     """Constraint curve and feed plan of a toolpath in one call; ``compute_time`` covers both."""
-    import time
-
     started = time.perf_counter()
     scheduler = FeedScheduler(profile=profile, level_ratio=level_ratio)
     curve = toolpath_constraint_curve(toolpath, machine, limits, step=step, points=points, branch=branch,
                                       arc_eps=arc_eps)
     result = scheduler.plan(curve)
-    object.__setattr__(result, "compute_time", time.perf_counter() - started)
-    return result
+    return dataclasses.replace(result, compute_time=time.perf_counter() - started)

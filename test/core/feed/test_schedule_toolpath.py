@@ -113,6 +113,38 @@ def test_arc_length_inverse_matches_quadrature(spiral):
     assert u[0] == curve.domain[0] and u[-1] == pytest.approx(curve.domain[1], abs=1e-14)
 
 
+def fan_stand_in() -> ToolpathDocument:
+    """The thesis does not list the fan's 89 points: a four-petal rose of the same 125 mm size and
+    about the same length (605.5 mm vs 602.075 mm), quintic with 55 control points (Sec. 4.7)."""
+    theta = np.pi / 4 + np.linspace(0.0, 2.0 * np.pi, 4001)
+    r = 62.5 * np.cos(2.0 * theta)
+    P = np.column_stack([150.0 + r * np.cos(theta), 150.0 + r * np.sin(theta)])
+    d = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))])
+    knots = np.concatenate([np.zeros(6), np.linspace(0.0, 1.0, 51)[1:-1], np.ones(6)])
+    tip = NurbsCurve(make_lsq_spline(d / d[-1], P, knots, k=5).c, knots, 5)
+    return ToolpathDocument.from_spline(DoubleSpline(tip), source="fan_stand_in", arc_length=arc_length(tip, 1e-12))
+
+
+@pytest.mark.parametrize("scales", [None, (1.0,)])
+def test_fan_stand_in_feed_study(scales):
+    """Sec. 4.7 feed study limits (V_max 200, A 4905, J 5e4, ER 1 um, k* 2) on the X-Y table: no
+    drive limit is exceeded at 1 ms, with the ladder and with the thesis' curve alone."""
+    document = fan_stand_in()
+    machine = load_machine("xy_table")
+    extra = {} if scales is None else {"scales": scales}
+    limits = FeedLimits(V_max=200.0, A_max=4905.0, J_max=5.0e4, chord_error=1e-3, Ts=1e-3, k_star=2.0, **extra)
+    result = schedule_toolpath(document, machine, limits)
+    check_planned(result)
+    assert result.status is ScheduleStatus.OK
+    _, v, a, j = axis_references(document, machine, result.profile, 1e-3)
+    for kind, ratio in usage(machine, v, a, j).items():
+        assert ratio.max() <= 1.01, kind
+    # The thesis' curve reserves A_max and J_max everywhere, so it is the slower of the two.
+    if scales is not None:
+        assert result.duration > schedule_toolpath(document, machine, FeedLimits(
+            V_max=200.0, A_max=4905.0, J_max=5.0e4, chord_error=1e-3, Ts=1e-3, k_star=2.0)).duration
+
+
 def test_xy_extreme_knot_curve():
     """The extreme-knot curve of Fig. 3.25 (a cluster of eight knots) on the X-Y table with the fan
     feed study's limits (Sec. 4.7): guarantees hold and no drive exceeds a limit at 1 ms."""
