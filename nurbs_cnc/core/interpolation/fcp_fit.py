@@ -12,11 +12,14 @@ For one run of table points i = 0..N_Sigma (Fig. 4.2):
 Because adjacent segments share their end point and take u, u_s, u_ss there from the curve
 (Eq. 4.13), the joints are C2 in s by construction.
 
-The KKT system of Eq. 4.16 is solved in its null-space form: L (Eq. 4.14) is the same 6 x 8
-matrix for every segment, so theta = L^+ xi + Z c with Z spanning null(L) - the two polynomials
-sigma^3 (1 - sigma)^3 and sigma^4 (1 - sigma)^3 - and the remaining least squares in c is
-(N + 1) x 2, solved by QR. This is the same minimizer as Eq. 4.16 without squaring the condition
-number of the Vandermonde matrix (the tests compare both).
+The KKT system of Eq. 4.16 is solved in its null-space form. L (Eq. 4.14) is the same 6 x 8
+matrix for every segment, so every feasible theta is H xi + Z c: H xi the quintic Hermite
+interpolant of the six boundary values and Z the two polynomials sigma^3 (1 - sigma)^3 and
+sigma^4 (1 - sigma)^3, which vanish with their first two derivatives at both ends (null(L)). Both
+have coefficients that are multiples of 1/2, exact in binary, so the constraints hold to rounding
+of xi itself; the remaining least squares in c is (N + 1) x 2, solved by QR. It is the same
+minimizer as Eq. 4.16 without squaring the condition number of the Vandermonde matrix (the tests
+compare both).
 
 Monotonicity (Eq. 4.18) is decided on the minimum of u_sigma over [0, 1] - taken at the ends
 and at the stationary points of u_sigma (the roots of u_sigma_sigma) - instead of classifying
@@ -54,10 +57,39 @@ def constraint_matrix() -> np.ndarray:
     return L
 
 
-_L = constraint_matrix()
-_L_PINV = scipy.linalg.pinv(_L)                              # (8, 6) particular solution of L theta = xi
-_Z = scipy.linalg.null_space(_L)                             # (8, 2) orthonormal basis of null(L)
+# Quintic Hermite basis for [u(0), u_sigma(0), u_sigma_sigma(0), u(1), u_sigma(1), u_sigma_sigma(1)],
+# columns = basis functions, rows = coefficients of sigma^7 .. sigma^0 (theta's order).
+_H = np.array([
+    # H0    H1    H2     H3     H4    H5
+    [0.0,   0.0,  0.0,   0.0,   0.0,  0.0],    # sigma^7
+    [0.0,   0.0,  0.0,   0.0,   0.0,  0.0],    # sigma^6
+    [-6.0, -3.0, -0.5,   6.0,  -3.0,  0.5],    # sigma^5
+    [15.0,  8.0,  1.5, -15.0,   7.0, -1.0],    # sigma^4
+    [-10.0, -6.0, -1.5, 10.0,  -4.0,  0.5],    # sigma^3
+    [0.0,   0.0,  0.5,   0.0,   0.0,  0.0],    # sigma^2
+    [0.0,   1.0,  0.0,   0.0,   0.0,  0.0],    # sigma^1
+    [1.0,   0.0,  0.0,   0.0,   0.0,  0.0],    # sigma^0
+])
+# null(L): sigma^3 (1 - sigma)^3 and sigma^4 (1 - sigma)^3, highest power first.
+_Z = np.array([[0.0, -1.0, 3.0, -3.0, 1.0, 0.0, 0.0, 0.0],
+               [-1.0, 3.0, -3.0, 1.0, 0.0, 0.0, 0.0, 0.0]]).T
 _POWERS = np.arange(ORDER, -1, -1)
+
+
+def _hermite(sigma: np.ndarray) -> np.ndarray:
+    """The six Hermite basis functions at sigma, shape (N, 6)."""
+    s2 = sigma * sigma
+    s3 = s2 * sigma
+    m = 1.0 - sigma
+    m3 = m * m * m
+    return np.column_stack([
+        m3 * (1.0 + 3.0 * sigma + 6.0 * s2),          # H0
+        m3 * sigma * (1.0 + 3.0 * sigma),             # H1
+        0.5 * m3 * s2,                                # H2
+        s3 * (10.0 - 15.0 * sigma + 6.0 * s2),        # H3
+        s3 * (-4.0 + 7.0 * sigma - 3.0 * s2),         # H4
+        0.5 * s3 * m * m,                             # H5
+    ])
 
 
 def boundary_slopes(curve, u) -> tuple[np.ndarray, np.ndarray]:
@@ -89,11 +121,11 @@ def fit_segment(sigma: np.ndarray, u: np.ndarray, xi: np.ndarray) -> tuple[np.nd
     -------
     theta : ndarray, shape (8,), highest power first; mse : float (Eq. 4.17).
     """
-    Phi = np.vander(sigma, N_COEFFICIENTS)                   # Eq. 4.11
-    theta_p = _L_PINV @ xi
-    c, *_ = scipy.linalg.lstsq(Phi @ _Z, u - Phi @ theta_p, lapack_driver="gelsy", check_finite=False)
-    theta = theta_p + _Z @ c
-    e = u - Phi @ theta
+    base = sigma**3 * (1.0 - sigma) ** 3
+    A = np.column_stack([base, base * sigma])                # Phi Z, evaluated in factored form
+    c, *_ = scipy.linalg.lstsq(A, u - _hermite(sigma) @ xi, lapack_driver="gelsy", check_finite=False)
+    theta = _H @ xi + _Z @ c                                 # satisfies L theta = xi (Eq. 4.14)
+    e = u - np.polyval(theta, sigma)                         # the stored polynomial's error (Eq. 4.11)
     return theta, float(e @ e / e.size)                      # Eq. 4.12, 4.17
 
 
@@ -147,8 +179,9 @@ def fit_feed_correction(curve, arc_table, eps_mse: float = 1e-12) -> FeedCorrect
     if u is None or s is None or u.ndim != 1 or u.shape != s.shape:
         raise InputError("the feed correction fit needs the toolpath's arc-length table (u_i, s_i); none was given")
     if u.size < MIN_SEGMENT_POINTS:
+        # Sec. 4.2.2: fewer points than coefficients leave the fit unchecked between the ends.
         raise InputError(f"the (u, s) table has {u.size} points; a 7th-order segment needs at least "
-                         f"{MIN_SEGMENT_POINTS} - regenerate it with a tighter eps_S")
+                         f"{MIN_SEGMENT_POINTS} to be checked against - regenerate it with a tighter eps_S")
     steps = np.diff(s)
     if np.any(steps <= 0):
         i = int(np.argmax(steps <= 0)) + 1

@@ -10,7 +10,8 @@ knot span of u(k):
   (Gauss-Legendre on |C'|, smooth inside one span), the residual ds* = ds - l_i is carried into
   the next span, and while ds* exceeds a whole span length l_{i+1} (pre-computed in the
   arc-length table, Sec. 3.5) that span is passed too, ds* -= l_{i+1}; the step then ends with a
-  Taylor step of ds* from the knot that starts the span it lands in.
+  Taylor step of ds* from the knot that starts the span it lands in (or back from the knot that
+  ends it, when that one is nearer in s).
 
 If the accurate l_i exceeds ds (the plain prediction overshot a knot it does not reach) the step
 is taken backwards from u_{i+1} by l_i - ds instead, which stays in span i.
@@ -26,7 +27,7 @@ from nurbs_cnc.core.interpolation.taylor import taylor_increment
 
 __all__ = ["KnotSpanTaylorStepper"]
 
-GAUSS_POINTS = 10
+GAUSS_POINTS = 16
 _NODES, _WEIGHTS = np.polynomial.legendre.leggauss(GAUSS_POINTS)
 
 
@@ -45,7 +46,7 @@ class KnotSpanTaylorStepper:
     """
 
     __slots__ = ("_curve", "_order", "_knots", "_lengths", "_S", "_u0", "_um", "_last",
-                 "u", "s", "span", "end_gap", "crossings", "fallbacks", "clamped_steps")
+                 "u", "s", "span", "end_gap", "crossings", "fallbacks", "clamped_steps", "solves")
 
     def __init__(self, curve, arc_table, order: int = 2):
         if order not in (1, 2):
@@ -55,7 +56,9 @@ class KnotSpanTaylorStepper:
         if span_u.ndim != 1 or span_u.shape != span_s.shape or span_u.size < 2:
             raise InputError("the knot-span Taylor method needs the arc-length table's knot-span lengths "
                              "(span_u, span_s); the toolpath has none")
-        if not np.allclose(span_u, curve.breakpoints(), rtol=0, atol=1e-12 * max(1.0, abs(span_u[-1]))):
+        breaks = curve.breakpoints()
+        if span_u.shape != breaks.shape or not np.allclose(span_u, breaks, rtol=0,
+                                                           atol=1e-12 * max(1.0, abs(span_u[-1]))):
             raise InputError("the arc-length table's span ends are not this curve's distinct knots: it was "
                              "computed for another curve or without knot-span intervals (use_knots=False)")
         self._curve = curve
@@ -71,6 +74,7 @@ class KnotSpanTaylorStepper:
         self.u, self.s, self.span = self._u0, 0.0, 0
         self.end_gap = 0.0
         self.crossings = 0          # steps that passed at least one knot
+        self.solves = 0             # landings solved on the span's length instead of a Taylor step
         self.fallbacks = 0
         self.clamped_steps = 0
 
@@ -82,8 +86,13 @@ class KnotSpanTaylorStepper:
 
     def _length_to(self, u: float, knot: float) -> float:
         """Arc length from u to the knot ending its span: Gauss-Legendre on |C'| (smooth in a span)."""
-        half = 0.5 * (knot - u)
-        x = u + half * (_NODES + 1.0)
+        return self._length_to_from(u, knot)
+
+    def _length_to_from(self, a: float, b: float) -> float:
+        if b <= a:
+            return 0.0
+        half = 0.5 * (b - a)
+        x = a + half * (_NODES + 1.0)
         speed = np.linalg.norm(self._curve.derivatives(x, 1)[1], axis=1)
         return float(half * (_WEIGHTS @ speed))
 
@@ -103,7 +112,36 @@ class KnotSpanTaylorStepper:
             residual -= self._lengths[i]
             i += 1
         self.span = i
-        return self._taylor(knots[i], residual)
+        # Land inside span i from whichever of its knots is nearer in s: a Taylor step is most
+        # accurate when short. The table proves the landing point lies in span i; a Taylor
+        # prediction outside it (a span of extreme parametric speed) is replaced by solving the
+        # span's length equation instead.
+        if residual <= 0.5 * self._lengths[i]:
+            landed = self._taylor(knots[i], residual)
+        else:
+            landed = self._taylor(knots[i + 1], residual - self._lengths[i])
+        if not knots[i] <= landed <= knots[i + 1]:
+            self.solves += 1
+            landed = self._solve_in_span(i, residual)
+        return landed
+
+    def _solve_in_span(self, i: int, target: float) -> float:
+        """u in span i with length(knot_i -> u) = target: Newton on the length, kept in a bisection bracket."""
+        lo, hi = self._knots[i], self._knots[i + 1]
+        u = lo + (hi - lo) * min(max(target / self._lengths[i], 0.0), 1.0)
+        for _ in range(50):
+            value = self._length_to_from(lo, u) - target
+            if value > 0.0:
+                hi = u
+            else:
+                lo = u
+            speed = float(np.linalg.norm(self._curve.derivatives(u, 1)[1]))
+            step = u - value / speed if speed > 0.0 else 0.5 * (lo + hi)
+            new = step if lo < step < hi else 0.5 * (lo + hi)
+            if abs(new - u) <= 4.0 * math.ulp(u) or abs(value) <= 1e-12 * max(1.0, target):
+                return new
+            u = new
+        return u
 
     def step(self, s: float) -> float:
         ds = s - self.s

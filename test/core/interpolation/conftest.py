@@ -1,0 +1,101 @@
+"""Toolpaths and displacement profiles for the interpolation tests.
+
+* ``fan_toolpath``: a fan-like quintic built here (the thesis' 89 fan points are not published): a
+  four-blade rose r = a cos(2 theta), 125 x 125 mm, 605.5 mm long, whose four blade tips are its
+  sharpest turns; least-squares fitted with 55 control points to samples whose parameter runs
+  faster through the tips (a dip of the parametric speed there, like a fitted toolpath's corners),
+  so natural interpolation fluctuates by about 35 % as in Table 4.1.
+* ``spiral_toolpath``: the tool tip of Eq. 4.96 over u in [0, 4 pi] (seed length note), 100 points
+  linear in u, 21 control points (Sec. 4.7).
+* ``displacement``: s(k) of the feed engineer's rest-to-rest limited-jerk profile at constant feed.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.interpolate import make_lsq_spline
+
+from nurbs_cnc.core.feed.constraints import ConstraintCurve
+from nurbs_cnc.core.feed.planner import FeedScheduler
+from nurbs_cnc.core.geometry import NurbsCurve
+from nurbs_cnc.core.geometry.arclength import arc_length
+
+FAN = dict(feed=50.0, A=4905.0, J=5.0e4, Ts=1e-3)       # Sec. 4.7, seed fan_toolpath.interpolation_study
+SPIRAL = dict(feed=84.0, A=1000.0, J=1.0e4, Ts=1e-3)    # Sec. 4.7: tangential limits, peak feed of Fig. 4.21
+
+
+def _uniform_knots(n_ctrl: int, p: int) -> np.ndarray:
+    return np.r_[np.zeros(p + 1), np.linspace(0.0, 1.0, n_ctrl - p + 1)[1:-1], np.ones(p + 1)]
+
+
+def build_fan(n_ctrl: int = 55, degree: int = 5, a: float = 62.5, dip: float = 1.5, width: float = 45.0) -> NurbsCurve:
+    theta = np.pi / 4 + np.linspace(0.0, 2 * np.pi, 200001)         # start on the centre crossing
+    r = a * np.cos(2 * theta)
+    P = np.column_stack([a + r * np.cos(theta), a + r * np.sin(theta)])
+    d = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))))
+    tips = d[-1] * (np.arange(4) / 4 + 1 / 8)
+    # Parameter density along the path: 1 + dip at every tip (Gaussian of the given width, mm).
+    g = 1.0 + dip * np.exp(-(((d[:, None] - tips[None, :]) / width) ** 2)).sum(axis=1)
+    G = np.concatenate(([0.0], np.cumsum(0.5 * (g[1:] + g[:-1]) * np.diff(d))))
+    t = np.linspace(0.0, 1.0, 600)
+    at = np.interp(t, G / G[-1], d)
+    Q = np.column_stack([np.interp(at, d, P[:, 0]), np.interp(at, d, P[:, 1])])
+    U = _uniform_knots(n_ctrl, degree)
+    return NurbsCurve(make_lsq_spline(t, Q, U, k=degree).c, U, degree)
+
+
+def build_spiral(n_ctrl: int = 21, degree: int = 5) -> NurbsCurve:
+    t = np.linspace(0.0, 1.0, 100)
+    u = 4 * np.pi * t
+    Q = np.column_stack([15 * np.cos(u) + 5 * np.sin(u), 15 * np.sin(u) - 5 * np.cos(u), 15 * u])   # Eq. 4.96
+    U = _uniform_knots(n_ctrl, degree)
+    return NurbsCurve(make_lsq_spline(t, Q, U, k=degree).c, U, degree)
+
+
+def constant_feed_displacement(length: float, feed: float, A: float, J: float, Ts: float) -> np.ndarray:
+    """s(k), k = 0..N: rest to rest over ``length`` at ``feed`` with limited jerk (feed engineer's planner)."""
+    plan = FeedScheduler().plan(ConstraintCurve.from_feed([0.0, length], [feed, feed], A, J, Ts=Ts))
+    _, s = plan.profile.sample(Ts)
+    return s
+
+
+@pytest.fixture(scope="session")
+def fan_toolpath():
+    curve = build_fan()
+    return curve, arc_length(curve, 1e-12)
+
+
+@pytest.fixture(scope="session")
+def spiral_toolpath():
+    curve = build_spiral()
+    return curve, arc_length(curve, 1e-12)
+
+
+@pytest.fixture(scope="session")
+def fan_displacement(fan_toolpath):
+    return constant_feed_displacement(fan_toolpath[1].length, FAN["feed"], FAN["A"], FAN["J"], FAN["Ts"])
+
+
+@pytest.fixture
+def displacement():
+    """``displacement(length, feed, A, J, Ts)`` -> s(k)."""
+    return constant_feed_displacement
+
+
+@pytest.fixture
+def line_curve():
+    """``line_curve(h, direction=(3, 4), spans=16)``: C(u) = direction * h(u) on [0, 1] with h a cubic
+    polynomial (ascending coefficients, h(0) = 0), written exactly as a cubic B-spline with ``spans``
+    uniform knot spans; its arc length is |direction| h(u)."""
+
+    def make(h, direction=(3.0, 4.0), spans=16):
+        h = np.asarray(h, dtype=float)
+        U = _uniform_knots(spans + 3, 3)
+        x = np.linspace(0.0, 1.0, 10 * spans + 1)
+        hx = np.polynomial.polynomial.polyval(x, h)
+        spline = make_lsq_spline(x, hx[:, None] * np.asarray(direction)[None, :], U, k=3)   # exact: h is in the space
+        curve = NurbsCurve(spline.c, U, 3)
+        assert np.abs(curve(x) - hx[:, None] * np.asarray(direction)).max() < 1e-12
+        return curve
+
+    return make
