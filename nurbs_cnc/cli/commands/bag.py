@@ -70,12 +70,25 @@ def _play(args) -> int:
     return 0
 
 
+def _report_arguments(parser: argparse.ArgumentParser) -> None:
+    from nurbs_cnc.analysis.cli import add_arguments  # argparse only; the analysis loads in the handler
+
+    add_arguments(parser)
+
+
+def _report(args) -> int:
+    from nurbs_cnc.analysis.cli import run
+
+    return run(args)
+
+
 #: verb -> (help, add_arguments, handler)
 VERBS = {
     "info": ("describe a bag like `ros2 bag info` (exit 1 if it is incomplete)", _info_arguments, _info),
     "play": ("republish a bag's messages with the recorded timing and QoS", _play_arguments, _play),
     "recover": ("rewrite the complete chunks of a bag whose recorder was killed as a valid bag",
                 _recover_arguments, _recover),
+    "report": ("compute a recorded run's metrics, PNG plots and a one-page summary", _report_arguments, _report),
 }
 
 
