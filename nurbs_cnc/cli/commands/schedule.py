@@ -6,30 +6,30 @@ jerk-continuous) profile under it (Sec. 4.5); writes the feed-profile document.
 """
 from __future__ import annotations
 
-import argparse
-
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
         "schedule", help="plan the feed profile of a toolpath on a machine",
         description="Plan the feed profile of a toolpath document on a machine and write the feed-profile "
                     "document. Unset tangential limits default to the slowest linear drive's velocity and "
-                    "half its acceleration and jerk (the thesis' choice for the fan).",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+                    "half its acceleration and jerk (the thesis' choice for the fan).")
     parser.add_argument("toolpath", metavar="TOOLPATH", help="toolpath document (JSON)")
     parser.add_argument("--machine", "-m", required=True, help="machine name (config/machines) or YAML path")
     parser.add_argument("-o", "--output", required=True, metavar="FEED", help="feed-profile document to write")
-    parser.add_argument("--vmax", type=float, help="programmed feed V_max [mm/s]")
-    parser.add_argument("--amax", type=float, help="tangential acceleration bound A_max [mm/s^2]")
-    parser.add_argument("--jmax", type=float, help="tangential jerk bound J_max [mm/s^3]")
-    parser.add_argument("--chord-error", type=float, help="chord error tolerance ER [mm] (default: none)")
-    parser.add_argument("--kstar", type=float, help="curvature rule k* [1/mm]: feed halves at curvature k* (default: none)")
-    parser.add_argument("--ts", type=float, help="interpolation period [s] (default: the machine's)")
+    parser.add_argument("--vmax", type=float, help="programmed feed V_max [mm/s] (default: slowest linear drive)")
+    parser.add_argument("--amax", type=float,
+                        help="tangential acceleration bound A_max [mm/s^2] (default: half the smallest linear limit)")
+    parser.add_argument("--jmax", type=float,
+                        help="tangential jerk bound J_max [mm/s^3] (default: half the smallest linear limit)")
+    parser.add_argument("--chord-error", type=float, help="chord error tolerance ER [mm] (default: no chord limit)")
+    parser.add_argument("--kstar", type=float,
+                        help="curvature rule k* [1/mm]: feed halves at curvature k* (default: no curvature rule)")
+    parser.add_argument("--ts", type=float, help="interpolation period [s] (default: the machine's sample time)")
     parser.add_argument("--profile", choices=("limited-jerk", "smooth"), default="limited-jerk",
-                        help="transition shape: the thesis' limited jerk, or jerk-continuous")
+                        help="transition shape: the thesis' limited jerk, or jerk-continuous (default: limited-jerk)")
     parser.add_argument("--thesis-curve", action="store_true",
                         help="use only the thesis' constraint curve (transitions always at A_max, J_max)")
-    parser.add_argument("--step", type=float, default=0.1, help="constraint-curve grid step [mm]")
+    parser.add_argument("--step", type=float, default=0.1, help="constraint-curve grid step [mm] (default: 0.1)")
     parser.add_argument("--json", action="store_true", help="print the schedule summary as JSON")
     parser.set_defaults(func=run)
 

@@ -329,8 +329,8 @@ def _check_shapes(s, Q_s, Q_ss, Q_sss, curvature, n_axes):
 def check_tangential_limits(axes: AxisLimits, limits: FeedLimits) -> None:
     """The thesis' assumption under Eq. 4.76: |A_max| (and |J_max|) within every linear drive's limit.
 
-    Rotary axes (unit 'rad') are not comparable with mm/s^2; their share is handled along the
-    path through A_local / J_local.
+    Rotary axes (unit 'rad') are not comparable with mm/s^2; what they can follow is a matter of
+    the path (their lever arms), which the scale ladder handles point by point.
     """
     units = axes.units or ("mm",) * len(axes.names)
     for name, unit, a, j in zip(axes.names, units, axes.acceleration, axes.jerk):

@@ -5,12 +5,10 @@ peak A_r <= A, may hold it, and falls back (Fig. 4.7, one half). Two ramp shapes
 
 * ``'limited-jerk'`` - the thesis' profile: the ramps are linear in acceleration (constant
   jerk +-J, Eq. 4.79-4.83), so jerk jumps between 0 and +-J.
-* ``'smooth'`` - beyond the thesis (Sec. 6.2): the ramps are cubic in acceleration
-  (a = A_r (3x^2 - 2x^3), x = tau / T_r), so jerk is continuous and peaks at J in mid-ramp.
+* ``'smooth'`` - beyond the thesis (:mod:`.smooth`): cubic ramps, jerk continuous.
 
-A cubic ramp with peak jerk J gains the same feed as a linear one of jerk J / 1.5 over the
-same time (both average A_r / 2), so every time/length relation below holds for both shapes
-with the effective jerk J_eff = J / RAMP_FACTOR[shape]. The transition is point-symmetric about
+Every time/length relation below holds for both shapes with the effective jerk
+J_eff = J / RAMP_FACTOR[shape] (see :mod:`.smooth`). The transition is point-symmetric about
 its mid time, hence its length is (f_s + f_e) / 2 times its duration; the thesis' expanded
 forms (Eq. 4.84-4.87, 4.90) are implemented as printed (two typos fixed, see below) and the
 tests check them against this identity, numerical integration and ruckig.
@@ -27,10 +25,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from nurbs_cnc.core.errors import InputError
+from nurbs_cnc.core.feed import smooth
 
 SHAPES = ("limited-jerk", "smooth")
 # Ramp duration per unit of reached acceleration, in units of 1/J: T_r = factor * A_r / J.
-RAMP_FACTOR = {"limited-jerk": 1.0, "smooth": 1.5}
+RAMP_FACTOR = {"limited-jerk": 1.0, "smooth": smooth.RAMP_FACTOR}
 
 
 def _ramp_factor(shape: str) -> float:
@@ -213,17 +212,14 @@ class Transition:
 def ramp_coefficients(s0: float, f0: float, a0: float, a1: float, duration: float, shape: str) -> np.ndarray:
     """s(tau) coefficients (ascending, length 6) of a phase whose acceleration goes a0 -> a1.
 
-    Linear ramp (constant jerk, Eq. 4.80) or cubic ramp a0 + (a1 - a0)(3x^2 - 2x^3), x = tau/T.
+    Linear ramp, constant jerk (Eq. 4.80), or the cubic ramp of :mod:`.smooth`.
     """
+    if a1 != a0 and shape == "smooth":
+        return smooth.cubic_ramp_coefficients(s0, f0, a0, a1, duration)
     c = np.zeros(6)
     c[0], c[1], c[2] = s0, f0, a0 / 2.0
-    da = a1 - a0
-    if da != 0.0:
-        if _ramp_factor(shape) == 1.0:
-            c[3] = da / duration / 6.0
-        else:
-            c[4] = da / (4.0 * duration**2)
-            c[5] = -da / (10.0 * duration**3)
+    if a1 != a0:
+        c[3] = (a1 - a0) / duration / 6.0
     return c
 
 
