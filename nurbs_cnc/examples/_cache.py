@@ -1,0 +1,68 @@
+"""Committed fits of the example toolpaths (``data/<name>.json``) and how to regenerate them.
+
+A fitted example is loaded from its JSON document instead of being refitted on every use: it is
+then identical on every machine (a refit could take another path through the tolerance loop on a
+different BLAS or SuperLU build) and costs a file read. The document holds the fit report (with
+the iteration history, without the wall-clock time) and the arc-length table at eps 1e-12.
+
+Regenerate after changing the fitter or a case (a test compares each file with a fresh fit)::
+
+    python -m nurbs_cnc.examples._cache            # all cases
+    python -m nurbs_cnc.examples._cache fan_toolpath
+"""
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import sys
+from functools import lru_cache
+from pathlib import Path
+
+DATA = Path(__file__).resolve().parent / "data"
+ARC_EPS = 1e-12
+# fitted example -> the CL case module that fits it
+CASES = {"toolpath1_toolpath": "toolpath1", "spiral_toolpath": "spiral", "fan_toolpath": "fan"}
+
+
+def path(name: str) -> Path:
+    return DATA / f"{name}.json"
+
+
+def fresh_document(name: str):
+    """Fit the case now and return its document (what :func:`load` must equal)."""
+    from nurbs_cnc.core.fitting.document import build_document
+
+    if name not in CASES:
+        from nurbs_cnc.core.errors import InputError
+
+        raise InputError(f"no cached fit {name!r}; cases: {', '.join(CASES)}")
+    case = importlib.import_module(f"nurbs_cnc.examples.{CASES[name]}")
+    result = case.fit().raise_for_status()
+    document = build_document(result, arc_eps=ARC_EPS,
+                              source={"id": name, "cl_example": CASES[name], "generator": "nurbs_cnc.fit"})
+    report = dict(document.fit_report)
+    report.pop("elapsed_s", None)  # wall-clock time would make every regeneration differ
+    return dataclasses.replace(document, fit_report=report)
+
+
+@lru_cache(maxsize=None)
+def load(name: str):
+    """The committed document of a fitted example, with its arc-length table (ToolpathDocument;
+    immutable, shared)."""
+    from nurbs_cnc.io.toolpath_document import ToolpathDocument
+
+    return ToolpathDocument.from_file(path(name)).with_arc_length(ARC_EPS)
+
+
+def regenerate(names=None) -> list[Path]:
+    written = []
+    for name in names or CASES:
+        document = dataclasses.replace(fresh_document(name), arc_length=None)
+        written.append(document.to_file(path(name)))
+        load.cache_clear()
+    return written
+
+
+if __name__ == "__main__":
+    for p in regenerate(sys.argv[1:] or None):
+        print(f"wrote {p}")
