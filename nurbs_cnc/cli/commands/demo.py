@@ -1,0 +1,29 @@
+"""``nurbs-cnc demo``: the built-in 5-axis spiral of the thesis (Sec. 4.7, Eq. 4.96) end to end on
+the node graph: fit, feed schedule, FCP interpolation, A/C inverse kinematics, five servo loops
+and drive plants, recorded to a bag (default bags/demo-spiral)."""
+from __future__ import annotations
+
+from nurbs_cnc.cli.commands.run import add_graph_arguments, parameters, report
+
+DEMO_PROGRAM = "spiral"
+DEMO_PARAMS = "spiral_5axis.yaml"
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser("demo", help="run the built-in 5-axis spiral on the node graph", description=__doc__)
+    add_graph_arguments(parser)
+    parser.set_defaults(func=handler, bag="bags/demo-spiral")
+
+
+def handler(args) -> int:
+    from nurbs_cnc.resources import config_path
+    from nurbs_cnc.ros.launch.run import RunRequest, run_graph
+
+    params_file = args.params_file or str(config_path("params", DEMO_PARAMS))
+    outcome = run_graph(RunRequest(machine=args.machine, program=DEMO_PROGRAM, params_file=params_file,
+                                   parameters=parameters(args), bag=args.bag, realtime=args.realtime,
+                                   single_process=args.single_process, log_dir=args.log_dir))
+    code = report(outcome, args.json)
+    if outcome.status == "done" and outcome.bag and not args.json:
+        print(f"inspect it with: nurbs-cnc bag info {outcome.bag}")
+    return code

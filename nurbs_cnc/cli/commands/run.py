@@ -1,0 +1,62 @@
+"""``nurbs-cnc run``: the ROS 2 node graph on a program, from fit to the end of the run.
+
+Starts fitter, feed_scheduler, interpolator, inverse_kinematics, one servo_controller per axis
+and drive_plant as separate processes (or composed in one with --single-process), optionally
+the bag recorder, fits the program, schedules it, cycle-starts, waits for the end, stops every
+process and prints a summary. Exit code 0 when the run completed, 1 on an emergency stop,
+2 when the graph could not run it.
+"""
+from __future__ import annotations
+
+import json
+import sys
+
+from nurbs_cnc.cli.commands.simulate import add_run_arguments
+
+RUN_PARAMETERS = ("controller", "feedforward", "branch", "settle_time", "v_max", "a_max", "j_max", "chord_error",
+                  "k_star", "profile", "eps_mse")
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser("run", help="run the ROS 2 node graph on a program", description=__doc__)
+    add_graph_arguments(parser)
+    parser.add_argument("--program", required=True, help="CL file (CSV, APT, G-code), toolpath JSON or example name")
+    parser.set_defaults(func=handler)
+
+
+def add_graph_arguments(parser) -> None:
+    add_run_arguments(parser)
+    parser.add_argument("--bag", default=None, help="record the run to this bag directory (MCAP)")
+    parser.add_argument("--realtime", action="store_true", help="pace the plant to the wall clock")
+    parser.add_argument("--single-process", action="store_true", help="all nodes in one process")
+    parser.add_argument("--log-dir", default=None, help="node logs (default: a temporary directory)")
+    parser.add_argument("--json", action="store_true", help="print the outcome as JSON")
+
+
+def parameters(args) -> dict:
+    out = {}
+    for name in RUN_PARAMETERS:
+        value = getattr(args, name, None)
+        if value is not None:
+            out[name] = value
+    return out
+
+
+def handler(args) -> int:
+    from nurbs_cnc.ros.launch.run import RunRequest, run_graph
+
+    outcome = run_graph(RunRequest(machine=args.machine, program=args.program, params_file=args.params_file,
+                                   parameters=parameters(args), bag=args.bag, realtime=args.realtime,
+                                   single_process=args.single_process, log_dir=args.log_dir))
+    return report(outcome, args.json)
+
+
+def report(outcome, as_json: bool) -> int:
+    if as_json:
+        json.dump(outcome.__dict__, sys.stdout, indent=2, default=str)
+        sys.stdout.write("\n")
+    else:
+        print(outcome.summary())
+        for line in outcome.diagnostics[:10]:
+            print(f"  ERROR {line}")
+    return {"done": 0, "estop": 1}.get(outcome.status, 2)

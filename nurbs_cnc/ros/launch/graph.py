@@ -1,0 +1,86 @@
+"""The processes of a run: which node executables, with which ROS arguments."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Sequence
+
+NODE_MODULES = {
+    "fitter": "nurbs_cnc.ros.nodes.fitter",
+    "feed_scheduler": "nurbs_cnc.ros.nodes.feed_scheduler",
+    "interpolator": "nurbs_cnc.ros.nodes.interpolator",
+    "inverse_kinematics": "nurbs_cnc.ros.nodes.inverse_kinematics",
+    "servo_controller": "nurbs_cnc.ros.nodes.servo_controller",
+    "drive_plant": "nurbs_cnc.ros.nodes.drive_plant",
+    "bag_recorder": "nurbs_cnc.ros.nodes.bag_recorder",
+}
+COMPOSE_MODULE = "nurbs_cnc.ros.compose"
+NAMESPACE = "/cnc"
+# What a run records: every stream and document of the contract.
+RECORDED = ("toolpath", "feed_profile", "run_state", "tool_reference", "axis_reference", "axis_effort",
+            "joint_states", "tool_state")
+GLOBAL_RECORDED = ("/clock", "/diagnostics")
+
+
+def recorded_topics() -> list[str]:
+    return [f"{NAMESPACE}/{t}" for t in RECORDED] + list(GLOBAL_RECORDED)
+
+
+def _value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ",".join(_value(x) for x in v) + "]"
+    text = str(v)
+    # YAML would read y / n / on / 1e3 as bools or numbers: strings are always quoted
+    return "'" + text.replace("'", "''") + "'"
+
+
+@dataclass
+class GraphSpec:
+    """ROS arguments of every process of a run.
+
+    ``parameters`` go to every node as ``-p name:=value`` after ``params_file`` (so they win);
+    ``node_parameters`` only to the named process."""
+
+    axes: Sequence[str]
+    params_file: str | None = None
+    parameters: dict = field(default_factory=dict)
+    node_parameters: dict = field(default_factory=dict)
+
+    def ros_args(self, process: str, node_name: str | None = None) -> list[str]:
+        args = ["-r", f"__ns:={NAMESPACE}"]
+        if node_name:
+            args += ["-r", f"__node:={node_name}"]
+        if self.params_file:
+            args += ["--params-file", self.params_file]
+        for name, value in {**self.parameters, **self.node_parameters.get(process, {})}.items():
+            args += ["-p", f"{name}:={_value(value)}"]
+        return args
+
+    def processes(self) -> list[tuple[str, str, list[str]]]:
+        """(process name, module, ros args) of the separate-process graph, plant last."""
+        out = [(n, NODE_MODULES[n], self.ros_args(n)) for n in ("fitter", "feed_scheduler", "interpolator",
+                                                                 "inverse_kinematics")]
+        for axis in self.axes:
+            name = f"servo_{axis}"
+            spec = GraphSpec(self.axes, self.params_file, self.parameters,
+                             {name: {**self.node_parameters.get(name, {}), "axis": axis}})
+            out.append((name, NODE_MODULES["servo_controller"], spec.ros_args(name, node_name=name)))
+        out.append(("drive_plant", NODE_MODULES["drive_plant"], self.ros_args("drive_plant")))
+        return out
+
+    def composed(self) -> list[str]:
+        """Arguments of the single-process graph (``python -m nurbs_cnc.ros.compose ARGS``):
+        node-specific parameters as ``--set node.param=value``, the rest as ROS arguments."""
+        own = ["--axes", ",".join(self.axes)]
+        for node, values in self.node_parameters.items():
+            for name, value in values.items():
+                own += ["--set", f"{node}.{name}={_value(value)}"]
+        args = ["-r", f"__ns:={NAMESPACE}"]
+        if self.params_file:
+            args += ["--params-file", self.params_file]
+        for name, value in self.parameters.items():
+            args += ["-p", f"{name}:={_value(value)}"]
+        return own + ["--ros-args", *args]

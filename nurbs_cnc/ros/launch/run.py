@@ -1,0 +1,301 @@
+"""`nurbs-cnc run`: start the node graph, fit, schedule, cycle-start, wait for the end, stop all.
+
+    outcome = run_graph(RunRequest(machine="five_axis_trt", program="spiral", bag="bags/spiral"))
+
+The launcher is a client of the graph like any other ROS node: it sets ``program`` on the
+fitter (as a start parameter), calls ``fitter/fit_toolpath``, waits for the interpolator's
+``run_state`` ready (toolpath + matching feed profile), checks that every stream has its
+subscribers (servos, plant, recorder) so nothing sent at step 0 is lost, calls
+``interpolator/cycle_start`` and follows the plant's ``run_state`` to done or estop. Whatever
+happens it stops every process (SIGINT, then SIGTERM, then SIGKILL; recorder last so the bag
+holds everything) and leaves none behind.
+"""
+from __future__ import annotations
+
+import json
+import os
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from nurbs_cnc.core.errors import NurbsCncError
+from nurbs_cnc.ros.launch.graph import COMPOSE_MODULE, NAMESPACE, NODE_MODULES, GraphSpec, recorded_topics
+from nurbs_cnc.ros.launch.processes import ProcessGroup
+
+
+class RunError(NurbsCncError):
+    """The graph could not complete a run (a node failed to start, fit failed, timeout)."""
+
+
+@dataclass
+class RunRequest:
+    """One launch. ``program``: CL file, toolpath JSON or example name. ``parameters``: run
+    parameters for every node (``-p``), over ``params_file``. ``bag``: record to this directory."""
+
+    machine: str | None = None
+    program: str = ""
+    params_file: str | None = None
+    parameters: dict = field(default_factory=dict)
+    bag: str | None = None
+    realtime: bool = False
+    single_process: bool = False
+    log_dir: str | None = None
+    ready_timeout: float = 60.0
+    run_timeout: float | None = None
+    watchdog_timeout: float = 2.0
+    on_running: object = None             # callback(group) once the plant runs (tests use it)
+
+
+@dataclass
+class RunOutcome:
+    status: str                           # done | estop | failed
+    reason: str = ""
+    fit_report: dict = field(default_factory=dict)
+    plant: dict = field(default_factory=dict)
+    bag: str | None = None
+    log_dir: str = ""
+    exit_codes: dict = field(default_factory=dict)
+    diagnostics: list = field(default_factory=list)
+    timings: dict = field(default_factory=dict)
+
+    def summary(self) -> str:
+        lines = [f"run {self.status}" + (f": {self.reason}" if self.reason else "")]
+        p = self.plant
+        if p.get("steps"):
+            lines.append(f"  {p.get('k', 0)} of {p['steps']} steps, simulated {p.get('simulated_s', 0):.3f} s in "
+                         f"{p.get('wall_s', 0):.3f} s wall: real-time factor {p.get('rtf', 0):.3f}, "
+                         f"{p.get('resends', 0)} re-sends, {p.get('overruns', 0)} overruns")
+        if self.fit_report:
+            lines.append(f"  toolpath {self.fit_report.get('source', {}).get('id')!r}: "
+                         f"{self.fit_report.get('length_mm', 0):.3f} mm, "
+                         f"{self.fit_report.get('control_points')} control points, "
+                         f"{self.fit_report.get('fcp_segments')} FCP segments")
+        if self.bag:
+            lines.append(f"  bag: {self.bag}")
+        lines.append(f"  logs: {self.log_dir}")
+        return "\n".join(lines)
+
+
+def _machine_axes(machine: str) -> tuple[str, ...]:
+    from nurbs_cnc.core.machine import load_machine
+
+    return load_machine(machine).axis_names
+
+
+def _resolve_machine(request: RunRequest) -> str:
+    if request.machine:
+        return request.machine
+    if request.params_file:
+        from nurbs_cnc.pipeline.params_file import read_params_file
+
+        sections = read_params_file(request.params_file)
+        for key in ("/**", "**"):
+            if "machine" in sections.get(key, {}):
+                return sections[key]["machine"]
+    return "five_axis_trt"
+
+
+class _Client:
+    """The launcher's own node: services, run_state, diagnostics, graph queries."""
+
+    def __init__(self, domain_id: int):
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.context import Context
+        from std_msgs.msg import String
+
+        from nurbs_cnc.ros import environment, qos
+        from nurbs_cnc.ros.nodes import common
+
+        self.context = Context()
+        environment.init(args=[], domain_id=domain_id, context=self.context)
+        self.node = rclpy.create_node("launcher", namespace=NAMESPACE, context=self.context,
+                                      enable_rosout=False, start_parameter_services=False)
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.states: dict[str, dict] = {}
+        self.errors: list[str] = []
+        self.node.create_subscription(String, common.RUN_STATE, self._on_state, common.RUN_STATE_SUBSCRIPTION)
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, qos.DIAGNOSTICS)
+
+    def _on_state(self, msg) -> None:
+        from nurbs_cnc.ros.nodes import common
+
+        state = common.parse_state(msg.data)
+        if state.get("node"):
+            self.states[state["node"]] = state
+
+    def _on_diagnostics(self, msg) -> None:
+        for status in msg.status:
+            if int.from_bytes(status.level, "little") >= 2 if isinstance(status.level, bytes) else status.level >= 2:
+                self.errors.append(f"{status.name}: {status.message}")
+
+    def spin(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while True:
+            left = end - time.monotonic()
+            if left <= 0:
+                return
+            self.executor.spin_once(timeout_sec=min(left, 0.05))
+
+    def call(self, srv_type, name: str, request, timeout: float):
+        client = self.node.create_client(srv_type, name)
+        try:
+            deadline = time.monotonic() + timeout
+            while not client.service_is_ready():
+                if time.monotonic() > deadline:
+                    raise RunError(f"service {name} is not available after {timeout:g} s")
+                self.spin(0.05)
+            future = client.call_async(request)
+            while not future.done():
+                if time.monotonic() > deadline:
+                    raise RunError(f"service {name} did not answer within {timeout:g} s")
+                self.spin(0.05)
+            return future.result()
+        finally:
+            self.node.destroy_client(client)
+
+    def node_names(self) -> set[str]:
+        return {name for name, ns in self.node.get_node_names_and_namespaces()}
+
+    def subscribers(self, topic: str) -> set[str]:
+        return {i.node_name for i in self.node.get_subscriptions_info_by_topic(topic)}
+
+    def close(self) -> None:
+        try:
+            self.executor.shutdown()
+            self.node.destroy_node()
+        finally:
+            self.context.try_shutdown()
+
+
+def _wait(client: _Client, group: ProcessGroup, what: str, ready, timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while not ready():
+        dead = group.dead()
+        if dead:
+            p = dead[0]
+            raise RunError(f"{p.name} exited with code {p.returncode()} while waiting for {what}; "
+                           f"last log lines:\n{p.log_tail(8)}")
+        if time.monotonic() > deadline:
+            raise RunError(f"timed out after {timeout:g} s waiting for {what}")
+        client.spin(0.05)
+
+
+def run_graph(request: RunRequest) -> RunOutcome:
+    from std_srvs.srv import Trigger
+
+    from nurbs_cnc.ros import environment
+
+    machine = _resolve_machine(request)
+    axes = _machine_axes(machine)
+    claim = None
+    if os.environ.get("ROS_DOMAIN_ID"):
+        domain_id = int(os.environ["ROS_DOMAIN_ID"])
+    else:
+        claim = environment.claim_domain_id()
+        domain_id = claim.domain_id
+    log_dir = Path(request.log_dir or tempfile.mkdtemp(prefix="nurbs_cnc-run-"))
+    parameters = {"machine": machine, **request.parameters}
+    spec = GraphSpec(axes, request.params_file, parameters, {
+        "fitter": {"program": str(request.program)},
+        "drive_plant": {"realtime": bool(request.realtime), "watchdog_timeout": float(request.watchdog_timeout)},
+    })
+    outcome = RunOutcome("failed", log_dir=str(log_dir))
+    timings: dict[str, float] = {}
+    started = time.monotonic()
+    group = ProcessGroup(log_dir, environment.child_environment(domain_id))
+    client = None
+    recorder = None
+    try:
+        if request.bag:
+            outcome.bag = str(request.bag)
+            recorder = group.start_module("bag_recorder", NODE_MODULES["bag_recorder"], [
+                "-p", f"output:={request.bag}", "-p", "topics:=[" + ",".join(recorded_topics()) + "]",
+                "-p", "qos_depth:=100000"])
+        if request.single_process:
+            group.start("graph", [sys.executable, "-m", COMPOSE_MODULE, *spec.composed()])
+        else:
+            for name, module, args in spec.processes():
+                group.start_module(name, module, args)
+        client = _Client(domain_id)
+        expected = {"fitter", "feed_scheduler", "interpolator", "inverse_kinematics", "drive_plant",
+                    *(f"servo_{a}" for a in axes)}
+        _wait(client, group, "the nodes to join the graph", lambda: expected <= client.node_names(),
+              request.ready_timeout)
+        streams = {"tool_reference": {"inverse_kinematics"},
+                   "axis_reference": {"drive_plant", *(f"servo_{a}" for a in axes)},
+                   "joint_states": {f"servo_{a}" for a in axes}, "axis_effort": {"drive_plant"}}
+        if recorder is not None:
+            for topic in recorded_topics():
+                short = topic.rsplit("/", 1)[-1] if topic.startswith(NAMESPACE) else topic
+                streams.setdefault(short, set()).add("bag_recorder")
+
+        def subscribed():
+            for topic, nodes in streams.items():
+                full = topic if topic.startswith("/") else f"{NAMESPACE}/{topic}"
+                if not nodes <= client.subscribers(full):
+                    return False
+            return True
+
+        _wait(client, group, "every stream's subscribers", subscribed, request.ready_timeout)
+        timings["ready_s"] = time.monotonic() - started
+        response = client.call(Trigger, f"{NAMESPACE}/fitter/fit_toolpath", Trigger.Request(), request.ready_timeout)
+        if not response.success:
+            raise RunError(response.message)
+        outcome.fit_report = json.loads(response.message)
+        timings["fit_s"] = time.monotonic() - started - timings["ready_s"]
+        _wait(client, group, "the interpolator to be ready (toolpath and feed profile)",
+              lambda: client.states.get("interpolator", {}).get("state") == "ready", request.ready_timeout)
+        client.spin(0.3)                         # let the last discovery matches settle
+        response = client.call(Trigger, f"{NAMESPACE}/interpolator/cycle_start", Trigger.Request(),
+                               request.ready_timeout)
+        if not response.success:
+            raise RunError(f"cycle start refused: {response.message}")
+        steps = int(client.states["interpolator"]["steps"])
+        run_id = int(response.message.split(":")[0].split()[-1])
+        timeout = request.run_timeout or (60.0 + steps * 0.01)
+
+        def plant_state():
+            s = client.states.get("drive_plant", {})
+            return s if s.get("run") == run_id else {}
+
+        _wait(client, group, "the plant to start", lambda: plant_state().get("state") in ("running", "done", "estop"),
+              request.ready_timeout)
+        if request.on_running is not None:
+            request.on_running(group)
+        deadline = time.monotonic() + timeout
+        while plant_state().get("state") not in ("done", "estop"):
+            if "drive_plant" in {p.name for p in group.dead()} or "graph" in {p.name for p in group.dead()}:
+                raise RunError("the drive plant process exited during the run")
+            if time.monotonic() > deadline:
+                raise RunError(f"the run did not end within {timeout:g} s")
+            client.spin(0.05)
+        final = plant_state()
+        outcome.plant = final
+        outcome.status = final["state"]
+        outcome.reason = final.get("reason", "")
+        client.spin(0.2)
+        outcome.diagnostics = list(client.errors)
+        timings["run_s"] = time.monotonic() - started
+    except RunError as error:
+        outcome.status, outcome.reason = "failed", str(error)
+    finally:
+        if client is not None:
+            outcome.diagnostics = list(client.errors)
+            client.close()
+        others = [p for p in group.processes if p is not recorder]
+        group.stop(others)
+        if recorder is not None:
+            time.sleep(1.0)                      # the recorder drains what it still holds
+            group.stop([recorder])
+        group.stop()
+        outcome.exit_codes = {p.name: p.returncode() for p in group.processes}
+        outcome.timings = timings
+        if claim is not None:
+            claim.release()
+    return outcome

@@ -1,0 +1,286 @@
+"""drive_plant: the simulated drives of a machine, the master of simulation time.
+
+Lockstep: the plant publishes ``joint_states`` (encoder positions, velocity estimates, the
+efforts held over the last sample; stamp t_k) and ``/clock`` = t_k, and advances to t_k+1 only
+when every axis answered step k on ``axis_effort``. Start-up handshake: a run is armed by the
+interpolator's ``run_state`` running (N samples); the plant resets to the first axis reference
+(k = 0 of ``axis_reference``), waits until every servo subscribes joint_states and publishes
+axis_effort, and re-sends the current joint state every ``resend_period`` while answers are
+missing, so a late-matched servo never loses step 0. ``tool_state`` (PoseStamped) is the
+forward kinematics of the true axis positions, published per aligned block. After the last
+step the state at t_N is published and ``run_state`` goes to done with a summary.
+
+Watchdog: no complete answer within ``watchdog_timeout`` s -> emergency stop, an ERROR on
+/diagnostics naming the silent axes and whether their servo node is still in the graph (or the
+reference stream and its node when the axis reference stopped), run_state estop with the
+reason. ``~/emergency_stop`` (SetBool) stops (true) or clears a stopped plant (false).
+
+Real-time mode (``realtime``): step k + 1 is released no earlier than t0 + (k + 1) Ts of the wall
+clock; overruns (answers later than their deadline) and the real-time factor go to /diagnostics
+every second.
+
+Parameters: machine, quantize, realtime, watchdog_timeout [s], resend_period [s].
+"""
+from __future__ import annotations
+
+import time
+
+from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from std_srvs.srv import SetBool
+from trajectory_msgs.msg import JointTrajectory
+
+from nurbs_cnc.ros import convert, qos
+from nurbs_cnc.ros.diagnostics import ERROR, OK, WARN, Diagnostics
+from nurbs_cnc.ros.nodes import common
+from nurbs_cnc.ros.params import Param, declare
+
+NAME = "drive_plant"
+PARAMS = common.run_params("machine", "quantize") + (
+    Param("realtime", False, "pace the steps to the wall clock"),
+    Param("watchdog_timeout", 1.0, "seconds without a complete answer before an emergency stop", 0.01, 3600.0),
+    Param("resend_period", 0.05, "seconds between re-sends of an unanswered joint state", 0.001, 10.0),
+    Param("report_period", 1.0, "seconds between real-time diagnostics", 0.01, 3600.0),
+    common.EXECUTOR,
+)
+
+
+class DrivePlant(Node):
+    def __init__(self, **kwargs):
+        super().__init__(NAME, namespace=common.NAMESPACE, **kwargs)
+        self.params = declare(self, PARAMS)
+        from nurbs_cnc.core.kinematics import kinematics_for
+        from nurbs_cnc.core.machine import load_machine
+
+        self.machine = load_machine(self.params["machine"])
+        self.kinematics = kinematics_for(self.machine)
+        self.axes = self.machine.axis_names
+        self.ts_ns = int(round(self.machine.sample_time * 1e9))
+        self.diagnostics = Diagnostics(self)
+        self.joint_pub = self.create_publisher(JointState, common.JOINT_STATES, qos.STREAM)
+        self.tool_pub = self.create_publisher(PoseStamped, common.TOOL_STATE, qos.STREAM)
+        self.clock_pub = self.create_publisher(Clock, common.CLOCK, qos.STREAM)
+        self.state_pub = self.create_publisher(String, common.RUN_STATE, qos.LATCHED)
+        self.effort_sub = self.create_subscription(JointState, common.AXIS_EFFORT, self._on_effort, qos.STREAM)
+        self.create_subscription(JointTrajectory, common.AXIS_REFERENCE, self._on_reference, qos.STREAM)
+        self.create_subscription(String, common.RUN_STATE, self._on_state, common.RUN_STATE_SUBSCRIPTION)
+        self.create_service(SetBool, "~/emergency_stop", self._on_emergency_stop)
+        self.create_timer(0.01, self._tick)
+        self.state, self.run, self.steps = "idle", 0, 0
+        self.plant = self.tool = None
+        self.start_pose = None
+        self.reference_high = -1
+        self.efforts: dict[str, float] = {}
+        self.joint_msg = JointState(name=list(self.axes))
+        self.clock_msg = Clock()
+        self.tool_msg = PoseStamped()
+        self.tool_msg.header.frame_id = "workpiece"
+        self._publish_state()
+
+    # -- run state ------------------------------------------------------------------------------
+    def _publish_state(self, **fields) -> None:
+        k = self.plant.k if self.plant is not None else 0
+        self.state_pub.publish(String(data=common.state_message(
+            NAME, self.state, run=self.run, steps=self.steps, k=k, **fields)))
+
+    def _on_state(self, msg: String) -> None:
+        state = common.parse_state(msg.data)
+        node, what = state.get("node"), state.get("state")
+        if node == "interpolator" and what in ("running", "done") and state.get("run", 0) > self.run \
+                and self.state in ("idle", "done", "estop"):
+            self._arm(int(state["run"]), int(state["steps"]))
+        elif what == "fault" and state.get("run") == self.run and self.state in ("armed", "running"):
+            self._estop(f"{node}: {state.get('reason', 'fault')}", node=node)
+
+    def _arm(self, run: int, steps: int) -> None:
+        from nurbs_cnc.core.control import build_plants
+        from nurbs_cnc.pipeline.plant import PlantStage, ToolStateStage
+
+        self.run, self.steps = run, steps
+        self.plant = PlantStage(build_plants(self.machine, quantize=self.params["quantize"]))
+        self.tool = ToolStateStage(self.kinematics, steps)
+        self.efforts.clear()
+        self.resends = self.overruns = 0
+        self.state = "armed"
+        self.armed_at = time.monotonic()
+        self._publish_state()
+        self._try_start()
+
+    def _on_reference(self, msg: JointTrajectory) -> None:
+        k0 = convert.stamp_ns(msg.header.stamp) // self.ts_ns
+        if k0 == 0 and msg.points:
+            p = msg.points[0]
+            self.reference_high = -1
+            self.start_pose = (list(p.positions), list(p.velocities))
+        self.reference_high = max(self.reference_high, k0 + len(msg.points) - 1)
+        self.last_reference = time.monotonic()
+        if self.state == "armed":
+            self._try_start()
+
+    def _matched(self) -> bool:
+        n = len(self.axes)
+        return self.joint_pub.get_subscription_count() >= n and self.effort_sub.get_publisher_count() >= n
+
+    def _try_start(self) -> None:
+        if self.state != "armed" or self.start_pose is None or not self._matched():
+            return
+        q0, v0 = self.start_pose
+        self.start_pose = None
+        self.plant.reset(q0, v0)
+        self.state = "running"
+        self.started = self.last_progress = time.monotonic()
+        self.last_report, self.report_k = self.started, 0
+        self._publish_state()
+        self._publish_step()
+
+    # -- lockstep -------------------------------------------------------------------------------
+    def _publish_step(self) -> None:
+        sample = self.plant.sample
+        t = sample.k * self.ts_ns
+        sec, nsec = divmod(t, convert.NANOSECONDS)
+        clock = self.clock_msg.clock
+        clock.sec, clock.nanosec = sec, nsec
+        self.clock_pub.publish(self.clock_msg)
+        self._publish_joints(sample, sec, nsec)
+
+    def _publish_joints(self, sample, sec, nsec) -> None:
+        msg = self.joint_msg
+        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
+        msg.position, msg.velocity, msg.effort = sample.position, sample.velocity, sample.effort
+        self.joint_pub.publish(msg)
+        self.last_publish = time.monotonic()
+
+    def _on_effort(self, msg: JointState) -> None:
+        if self.state != "running":
+            return
+        k = convert.stamp_ns(msg.header.stamp) // self.ts_ns
+        if k != self.plant.k:
+            return                                     # an answer to a re-sent older state
+        self.efforts[msg.name[0]] = msg.effort[0]
+        if len(self.efforts) == len(self.axes):
+            self._advance()
+
+    def _advance(self) -> None:
+        plant = self.plant
+        k = plant.k
+        done = self.tool.push(k, plant.sample.true_position)
+        if done is not None:
+            self._publish_tool(*done)
+        try:
+            plant.apply(k, [self.efforts[a] for a in self.axes])
+        except Exception as error:  # noqa: BLE001 - a non-finite effort or the like ends the run
+            self._estop(f"step {k} failed: {error}")
+            return
+        self.efforts.clear()
+        now = time.monotonic()
+        self.last_progress = now
+        if plant.k == self.steps:
+            sec, nsec = divmod(plant.k * self.ts_ns, convert.NANOSECONDS)
+            self.clock_msg.clock.sec, self.clock_msg.clock.nanosec = sec, nsec
+            self.clock_pub.publish(self.clock_msg)
+            self._publish_joints(plant.sample, sec, nsec)
+            self._finish()
+            return
+        if self.params["realtime"]:
+            deadline = self.started + plant.k * self.machine.sample_time
+            if now < deadline:
+                time.sleep(deadline - now)
+            elif now - deadline > self.machine.sample_time:
+                self.overruns += 1
+        self._publish_step()
+
+    def _publish_tool(self, k0, tips, axes) -> None:
+        msg = self.tool_msg
+        for i, (p, a) in enumerate(zip(tips.tolist(), axes.tolist())):
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod((k0 + i) * self.ts_ns, convert.NANOSECONDS)
+            convert.set_pose(msg.pose, p, a)
+            self.tool_pub.publish(msg)
+
+    def _summary(self) -> dict:
+        wall = time.monotonic() - self.started
+        sim = self.plant.k * self.machine.sample_time
+        return {"wall_s": wall, "simulated_s": sim, "rtf": sim / wall if wall > 0 else 0.0,
+                "steps_per_s": self.plant.k / wall if wall > 0 else 0.0, "resends": self.resends,
+                "overruns": self.overruns}
+
+    def _finish(self) -> None:
+        self.state = "done"
+        summary = self._summary()
+        self._publish_state(**summary)
+        self.diagnostics.publish(OK, "run", f"run {self.run} done: {self.steps} steps, real-time factor "
+                                 f"{summary['rtf']:.3f}", **summary)
+
+    def _estop(self, reason: str, **fields) -> None:
+        if self.state in ("estop", "idle"):
+            return
+        self.state = "estop"
+        summary = self._summary() if self.plant is not None and hasattr(self, "started") else {}
+        self.diagnostics.publish(ERROR, "watchdog", f"emergency stop: {reason}", **fields)
+        self._publish_state(reason=reason, **summary, **fields)
+
+    # -- supervision ------------------------------------------------------------------------------
+    def _tick(self) -> None:
+        now = time.monotonic()
+        if self.state == "armed":
+            self._try_start()
+            return
+        if self.state != "running":
+            return
+        k = self.plant.k
+        if now - self.last_progress > self.params["watchdog_timeout"]:
+            self._watchdog(k)
+            return
+        if now - self.last_publish > self.params["resend_period"]:
+            self.resends += 1
+            sample = self.plant.sample
+            sec, nsec = divmod(k * self.ts_ns, convert.NANOSECONDS)
+            self._publish_joints(sample, sec, nsec)
+        if now - self.last_report > self.params["report_period"]:
+            wall, sim = now - self.last_report, (k - self.report_k) * self.machine.sample_time
+            level = WARN if self.params["realtime"] and sim < 0.95 * wall else OK
+            self.diagnostics.publish(level, "realtime", f"real-time factor {sim / wall:.3f}",
+                                     rtf=sim / wall, overruns=self.overruns, k=k, realtime=self.params["realtime"])
+            self.last_report, self.report_k = now, k
+
+    def _watchdog(self, k: int) -> None:
+        timeout = self.params["watchdog_timeout"]
+        present = {name for name, ns in self.get_node_names_and_namespaces()}
+        if self.reference_high < k:
+            missing = [n for n in ("interpolator", "inverse_kinematics") if n not in present]
+            culprit = missing[0] if missing else "inverse_kinematics"
+            state = "is no longer in the graph" if missing else "is in the graph but stopped sending"
+            self._estop(f"no axis reference for step {k} within {timeout:g} s: node {culprit!r} {state}",
+                        node=culprit, step=k)
+            return
+        silent = [a for a in self.axes if a not in self.efforts]
+        parts = []
+        for a in silent:
+            node = f"servo_{a}"
+            parts.append(f"axis {a!r} ({node} {'is no longer in the graph' if node not in present else 'did not answer'})")
+        self._estop(f"no effort for step {k} within {timeout:g} s from " + ", ".join(parts),
+                    axes=",".join(silent), node=",".join(f"servo_{a}" for a in silent), step=k)
+
+    def _on_emergency_stop(self, request, response):
+        if request.data:
+            if self.state in ("armed", "running"):
+                self._estop("emergency stop requested on drive_plant/emergency_stop", node="operator")
+                response.success, response.message = True, "stopped"
+            else:
+                response.success, response.message = True, f"nothing to stop (state {self.state})"
+        else:
+            if self.state == "estop":
+                self.state = "idle"
+                self._publish_state()
+            response.success, response.message = True, f"state {self.state}"
+        return response
+
+
+def main(argv=None) -> int:
+    return common.node_main(DrivePlant, argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,134 @@
+"""fitter: the toolpath fit service (thesis Ch. 3) and the latched toolpath document.
+
+Service ``~/fit_toolpath`` (std_srvs/Trigger) fits the program named by the ``program``
+parameter: a CL file (CSV, APT CLDATA GOTO, G-code), a toolpath JSON document or a built-in
+example name. CL data can also come in-band on ``cl_path`` (nav_msgs/Path: position = CC point,
+orientation z-axis = tool axis), fitted on receipt. Success publishes ``toolpath``
+(std_msgs/String, latched, the JSON document with its arc-length table and feed correction
+polynomial) and ``toolpath_path`` (nav_msgs/Path, latched, dense samples for viewers); the
+response message is the JSON fit report. A failure answers success=false with the reason and
+the node keeps serving.
+
+Parameters: program (string), eps_mse (FCP tolerance, Eq. 4.17), path_samples (int),
+machine (kinematics for G-code A/C words).
+"""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+from rclpy.node import Node
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
+from nurbs_cnc.core.errors import NurbsCncError
+from nurbs_cnc.ros import convert, qos
+from nurbs_cnc.ros.diagnostics import ERROR, OK, Diagnostics
+from nurbs_cnc.ros.nodes import common
+from nurbs_cnc.ros.params import Param, declare
+
+PARAMS = (
+    Param("program", "", "CL file, toolpath JSON or example name fitted by ~/fit_toolpath"),
+    Param("eps_mse", 1e-12, "feed correction polynomial tolerance (Eq. 4.17) [u^2]", 1e-16, 1e-3),
+    Param("path_samples", 1000, "samples of the toolpath_path preview", 2, 100000),
+    common.MACHINE,
+    common.EXECUTOR,
+)
+
+
+def report_of(document) -> dict:
+    """The JSON fit report of a toolpath document (the service response)."""
+    spline = document.spline()
+    report = {"source": document.source, "length_mm": document.length, "degree": document.degree,
+              "control_points": int(spline.tool_tip.n_control_points), "five_axis": spline.has_orientation,
+              "fcp_segments": len(document.feed_correction["coefficients"]) if document.feed_correction else 0}
+    if document.fit_report:
+        fit = document.fit_report
+        report["fit"] = {k: v for k, v in fit.items() if k != "history"}
+    return report
+
+
+class Fitter(Node):
+    def __init__(self, **kwargs):
+        super().__init__("fitter", namespace=common.NAMESPACE, **kwargs)
+        self.params = declare(self, PARAMS)
+        self.diagnostics = Diagnostics(self)
+        self.toolpath_pub = self.create_publisher(String, common.TOOLPATH, qos.LATCHED)
+        self.path_pub = self.create_publisher(Path, common.TOOLPATH_PATH, qos.LATCHED)
+        self.create_service(Trigger, "~/fit_toolpath", self._on_fit)
+        self.create_subscription(Path, common.CL_PATH, self._on_cl_path, qos.LATCHED)
+        self.fits = 0
+
+    # -- fitting ------------------------------------------------------------------------------
+    def _fit_program(self, program: str):
+        from nurbs_cnc.pipeline.inputs import load_toolpath
+        from nurbs_cnc.pipeline.program import attach_feed_correction
+
+        if not program:
+            raise NurbsCncError("parameter 'program' is empty: set it to a CL file, toolpath JSON or example name")
+        eps = self.get_parameter("eps_mse").value
+        document = load_toolpath(program, fcp_eps=eps, machine=self.get_parameter("machine").value)
+        return attach_feed_correction(document, eps)
+
+    def _publish(self, document) -> dict:
+        self.toolpath_pub.publish(String(data=document.to_json()))
+        self.path_pub.publish(self._preview(document))
+        self.fits += 1
+        report = report_of(document)
+        self.diagnostics.publish(OK, "fit", f"toolpath {document.source.get('id')!r} fitted and published",
+                                 length_mm=document.length, control_points=report["control_points"])
+        return report
+
+    def _preview(self, document) -> Path:
+        spline = document.spline()
+        u0, um = spline.domain
+        u = np.linspace(u0, um, int(self.get_parameter("path_samples").value))
+        tip = spline.position(u)
+        if tip.shape[1] == 2:
+            tip = np.column_stack([tip, np.zeros(u.size)])
+        axes = spline.orientation(u, 0)[0] if spline.has_orientation else np.tile([0.0, 0.0, 1.0], (u.size, 1))
+        path = Path()
+        path.header.frame_id = "workpiece"
+        path.header.stamp = self.get_clock().now().to_msg()
+        for p, a in zip(tip.tolist(), axes.tolist()):
+            pose = PoseStamped()
+            pose.header.frame_id = "workpiece"
+            convert.set_pose(pose.pose, p, a)
+            path.poses.append(pose)
+        return path
+
+    def _on_fit(self, request, response):
+        program = self.get_parameter("program").value
+        try:
+            report = self._publish(self._fit_program(program))
+            response.success, response.message = True, json.dumps(report, default=str)
+        except (NurbsCncError, ValueError, OSError) as error:
+            response.success, response.message = False, f"fit of {program!r} failed: {error}"
+            self.diagnostics.publish(ERROR, "fit", response.message)
+        return response
+
+    def _on_cl_path(self, msg: Path) -> None:
+        from nurbs_cnc.pipeline.inputs import fit_cl
+        from nurbs_cnc.pipeline.program import attach_feed_correction
+
+        try:
+            poses = [convert.pose_arrays(p.pose) for p in msg.poses]
+            if not poses:
+                raise NurbsCncError("cl_path has no poses")
+            positions = np.array([p for p, _ in poses])
+            axes = np.array([a for _, a in poses])
+            eps = self.get_parameter("eps_mse").value
+            document = attach_feed_correction(fit_cl((positions, axes), fcp_eps=eps, source="cl_path"), eps)
+            self._publish(document)
+        except (NurbsCncError, ValueError) as error:
+            self.diagnostics.publish(ERROR, "cl_path", f"fit of the in-band CL path failed: {error}")
+
+
+def main(argv=None) -> int:
+    return common.node_main(Fitter, argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,123 @@
+"""inverse_kinematics: tool references -> axis references (Sec. 4.3), block by block.
+
+Subscribes ``tool_reference`` (PoseStamped per sample) and ``run_state`` (the interpolator's
+sample count N per run); publishes ``axis_reference`` (trajectory_msgs/JointTrajectory,
+joint_names = machine axes, header.stamp = time of the first point, point i at
+time_from_start = i Ts with positions, velocities, accelerations) once per aligned block -
+velocities and accelerations are central differences, so a block goes out when the first
+pose of the next block is in. A stroke violation or bad pose publishes ``run_state`` fault
+with the reason (the plant stops the run) and an ERROR diagnostic.
+
+Parameters: machine, branch ('auto' | 'positive' | 'negative'), check_strokes.
+"""
+from __future__ import annotations
+
+from builtin_interfaces.msg import Duration
+from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+from std_msgs.msg import String
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from nurbs_cnc.core.errors import NurbsCncError
+from nurbs_cnc.core.kinematics.quaternion import axis_from_quaternion
+from nurbs_cnc.ros import convert, qos
+from nurbs_cnc.ros.diagnostics import ERROR, Diagnostics
+from nurbs_cnc.ros.nodes import common
+from nurbs_cnc.ros.params import declare
+
+PARAMS = common.run_params("machine", "branch", "check_strokes") + (common.EXECUTOR,)
+NAME = "inverse_kinematics"
+
+
+class InverseKinematics(Node):
+    def __init__(self, **kwargs):
+        super().__init__(NAME, namespace=common.NAMESPACE, **kwargs)
+        self.params = declare(self, PARAMS)
+        from nurbs_cnc.core.kinematics import kinematics_for
+        from nurbs_cnc.core.machine import load_machine
+
+        self.machine = load_machine(self.params["machine"])
+        self.kinematics = kinematics_for(self.machine)
+        self.ts = self.machine.sample_time
+        self.ts_ns = int(round(self.ts * 1e9))
+        self.diagnostics = Diagnostics(self)
+        self.publisher = self.create_publisher(JointTrajectory, common.AXIS_REFERENCE, qos.STREAM)
+        self.state_pub = self.create_publisher(String, common.RUN_STATE, qos.LATCHED)
+        self.create_subscription(PoseStamped, common.TOOL_REFERENCE, self._on_pose, qos.STREAM)
+        self.create_subscription(String, common.RUN_STATE, self._on_state, common.RUN_STATE_SUBSCRIPTION)
+        self.run = 0
+        self.stage = None
+        self.poses: dict[int, tuple] = {}
+        self.faulted = False
+
+    def _on_state(self, msg: String) -> None:
+        from nurbs_cnc.pipeline.axis_reference import AxisReferenceStage
+
+        state = common.parse_state(msg.data)
+        if state.get("node") != "interpolator" or state.get("state") not in ("running", "done"):
+            return
+        run = int(state.get("run", 0))
+        if run <= self.run:
+            return
+        self.run, self.faulted = run, False
+        self.stage = AxisReferenceStage(self.kinematics, self.ts, int(state["steps"]),
+                                        branch=self.params["branch"], check_strokes=self.params["check_strokes"])
+        self.poses = {k: v for k, v in self.poses.items()}      # poses of this run may already be here
+        self._flush()
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        k = convert.stamp_ns(msg.header.stamp) // self.ts_ns
+        p, o = msg.pose.position, msg.pose.orientation
+        if k == 0 and self.stage is not None and self.stage.next_pose > 0:
+            self.poses.clear()                 # a new run's first sample before its run_state
+        self.poses[k] = ((p.x, p.y, p.z), (o.x, o.y, o.z, o.w))
+        self._flush()
+
+    def _flush(self) -> None:
+        from nurbs_cnc.pipeline.blocks import BLOCK
+
+        stage = self.stage
+        if stage is None or self.faulted or stage.done:
+            return
+        while True:
+            k0 = stage.next_pose
+            k1 = min(k0 + BLOCK, stage.n_samples)
+            if (k1 - 1) not in self.poses:
+                return
+            rows = [self.poses.pop(k) for k in range(k0, k1)]
+            tips = [r[0] for r in rows]
+            axes = [axis_from_quaternion(*r[1]) for r in rows]
+            try:
+                chunk = stage.push(k0, tips, axes)
+            except NurbsCncError as error:
+                self.faulted = True
+                reason = f"inverse kinematics failed on samples {k0}..{k1 - 1}: {error}"
+                self.diagnostics.publish(ERROR, "ik", reason)
+                self.state_pub.publish(String(data=common.state_message(NAME, "fault", run=self.run, reason=reason)))
+                return
+            if chunk is not None:
+                self._publish(chunk)
+            if stage.done:
+                return
+
+    def _publish(self, chunk) -> None:
+        msg = JointTrajectory()
+        msg.joint_names = list(self.kinematics.axis_names)
+        t0 = chunk.k0 * self.ts_ns
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t0, convert.NANOSECONDS)
+        points = []
+        for i, (q, v, a) in enumerate(zip(chunk.position.tolist(), chunk.velocity.tolist(),
+                                          chunk.acceleration.tolist())):
+            sec, nsec = divmod(i * self.ts_ns, convert.NANOSECONDS)
+            points.append(JointTrajectoryPoint(positions=q, velocities=v, accelerations=a,
+                                               time_from_start=Duration(sec=sec, nanosec=nsec)))
+        msg.points = points
+        self.publisher.publish(msg)
+
+
+def main(argv=None) -> int:
+    return common.node_main(InverseKinematics, argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

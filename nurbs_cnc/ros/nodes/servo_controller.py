@@ -1,0 +1,110 @@
+"""servo_controller: the controller of one axis (parameter ``axis``) in the lockstep exchange.
+
+Subscribes ``joint_states`` (the plant's sample k) and ``axis_reference``; once it holds both for
+step k it publishes ``axis_effort`` (sensor_msgs/JointState name=[axis], effort=[u_k] V, stamp
+t_k). A re-sent joint state of an answered step gets the same answer again (the controller is
+stepped once per k). Runs start at k = 0 (a new interpolator run resets the controller).
+
+Parameters: axis, machine, controller, feedforward (see README).
+"""
+from __future__ import annotations
+
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from trajectory_msgs.msg import JointTrajectory
+
+from nurbs_cnc.ros import qos
+from nurbs_cnc.ros.diagnostics import ERROR, Diagnostics
+from nurbs_cnc.ros.nodes import common
+from nurbs_cnc.ros.params import Param, declare
+
+PARAMS = (Param("axis", "x", "machine axis this servo drives", read_only=True),) + common.run_params(
+    "machine", "controller", "feedforward") + (common.EXECUTOR,)
+
+
+class ServoController(Node):
+    def __init__(self, node_name: str | None = None, **kwargs):
+        super().__init__(node_name or "servo_controller", namespace=common.NAMESPACE, **kwargs)
+        self.params = declare(self, PARAMS)
+        from nurbs_cnc.core.control import build_controller
+        from nurbs_cnc.core.machine import load_machine
+        from nurbs_cnc.pipeline.servo import ServoStage
+
+        self.machine = load_machine(self.params["machine"])
+        self.axis = self.params["axis"]
+        self.machine.axis(self.axis)                 # unknown axis -> InputError naming the axes
+        config = common.run_config(self.params)
+        self.stage = ServoStage(self.axis, build_controller(self.machine, self.axis, config.controller_spec()))
+        self.ts_ns = int(round(self.machine.sample_time * 1e9))
+        self.diagnostics = Diagnostics(self)
+        self.publisher = self.create_publisher(JointState, common.AXIS_EFFORT, qos.STREAM)
+        self.create_subscription(JointState, common.JOINT_STATES, self._on_joint_states, qos.STREAM)
+        self.create_subscription(JointTrajectory, common.AXIS_REFERENCE, self._on_reference, qos.STREAM)
+        self.create_subscription(String, common.RUN_STATE, self._on_state, common.RUN_STATE_SUBSCRIPTION)
+        self.refs: dict[int, tuple] = {}
+        self.pending = None
+        self.run = 0
+        self._index = None
+        self._joint_index = None
+        self._msg = JointState(name=[self.axis], effort=[0.0])
+
+    def _on_state(self, msg: String) -> None:
+        state = common.parse_state(msg.data)
+        if state.get("node") == "interpolator" and state.get("state") == "running" and state.get("run", 0) > self.run:
+            self.run = state["run"]
+            self.stage.reset()
+            self.pending = None
+            self.refs = {k: v for k, v in self.refs.items() if k < 0}
+
+    def _on_reference(self, msg: JointTrajectory) -> None:
+        if self._index is None:
+            self._index = list(msg.joint_names).index(self.axis)
+        j = self._index
+        k0 = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec) // self.ts_ns
+        refs = self.refs
+        for i, p in enumerate(msg.points):
+            refs[k0 + i] = (p.positions[j], p.velocities[j], p.accelerations[j])
+        if self.pending is not None:
+            self._answer(*self.pending)
+
+    def _on_joint_states(self, msg: JointState) -> None:
+        if self._joint_index is None:
+            self._joint_index = list(msg.name).index(self.axis)
+        j = self._joint_index
+        stamp = msg.header.stamp
+        k = (stamp.sec * 1_000_000_000 + stamp.nanosec) // self.ts_ns
+        stage = self.stage
+        if k == stage.last_step:
+            self._send(stamp, stage.last_effort)              # a re-sent state: the same answer
+        elif k == stage.last_step + 1 or k == 0:
+            if k == 0 and stage.last_step >= 0:
+                stage.reset()
+            self._answer(k, stamp, msg.position[j], msg.velocity[j])
+
+    def _answer(self, k, stamp, position, velocity) -> None:
+        ref = self.refs.pop(k, None)
+        if ref is None:
+            self.pending = (k, stamp, position, velocity)
+            return
+        self.pending = None
+        try:
+            effort = self.stage.answer(k, ref, (position, velocity))
+        except Exception as error:  # noqa: BLE001 - a controller fault must reach /diagnostics
+            self.diagnostics.publish(ERROR, "servo", f"axis {self.axis!r} failed at step {k}: {error}")
+            return
+        self._send(stamp, effort)
+
+    def _send(self, stamp, effort: float) -> None:
+        msg = self._msg
+        msg.header.stamp = stamp
+        msg.effort[0] = effort
+        self.publisher.publish(msg)
+
+
+def main(argv=None) -> int:
+    return common.node_main(ServoController, argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
