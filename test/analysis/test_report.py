@@ -1,0 +1,212 @@
+"""Bags of contract messages -> RunData -> report: the arrays, the numbers and the files."""
+from __future__ import annotations
+
+import json
+import re
+import shutil
+
+import numpy as np
+import pytest
+
+from nurbs_cnc.analysis.data import RunData
+from nurbs_cnc.analysis.extract import extract_run
+from nurbs_cnc.analysis.metrics import compute_metrics
+from nurbs_cnc.analysis.report import ReportOptions, bag_report, write_report
+from nurbs_cnc.analysis.summary import number
+from nurbs_cnc.bag.recovery import recover
+from nurbs_cnc.cli.main import main
+from nurbs_cnc.core.errors import InputError
+
+SERIES = ("axis_reference", "axis_reference_velocity", "axis_reference_acceleration", "effort", "tool_reference",
+          "tool_reference_axis", "tool_position", "tool_axis", "measured", "s")
+# Keys of the pipeline's summary that describe the run itself (not the offline chain's extras).
+RUN_KEYS = ("samples", "duration_s", "axis_tracking_error", "tool_tip_tracking_error_mm", "orientation_error_rad_max",
+            "contour_error_mm_max", "effort_V_max", "limits_actual", "limits_reference", "final_tool_tip_error_mm",
+            "final_axis_error", "reference_length_mm", "actual_length_mm", "contour_error_eq_4_95_mm_max")
+
+
+def test_bag_arrays_equal_the_offline_run(xy_run, xy_bag):
+    data = extract_run(xy_bag)
+    result = xy_run.result
+    assert data.machine.name == "xy_table" and data.actual_source == "tool_state"
+    assert data.n_samples == result.time.size and data.coverage.sample_fraction == 1.0
+    np.testing.assert_array_equal(data.time, result.time)
+    for name in SERIES:
+        np.testing.assert_array_equal(getattr(data, name), getattr(result, name), err_msg=name)
+    np.testing.assert_array_equal(data.actual, result.actual)        # IK of FK(true) on an X-Y table
+    assert data.toolpath.to_json() == xy_run.program.toolpath.to_json()
+    assert data.feed.profile.duration == xy_run.program.profile.duration
+
+
+def test_bag_metrics_agree_with_the_offline_pipeline(xy_run, xy_bag):
+    from_bag = compute_metrics(extract_run(xy_bag))
+    offline = xy_run.result.metrics
+    for key in RUN_KEYS:
+        assert from_bag.base[key] == offline[key], key
+    direct = compute_metrics(RunData.from_offline(xy_run.result, xy_run.program))
+    assert json.dumps(from_bag.to_dict()["feed_fluctuation"]) == json.dumps(direct.to_dict()["feed_fluctuation"])
+    assert from_bag.violations == direct.violations
+    assert from_bag.cycle == direct.cycle
+    assert from_bag.realtime.factor == pytest.approx(2.0, rel=1e-6)   # the bag's receive times run at 2x
+    assert from_bag.realtime.reported == 2.0
+
+
+def test_report_files_and_summary_numbers(xy_run, xy_bag, tmp_path):
+    from PIL import Image
+    from matplotlib import image
+
+    result = bag_report(ReportOptions(bag=xy_bag, output=tmp_path / "report"))
+    assert result.status == "complete"
+    for name in ("path", "feed", "axes", "errors"):
+        png = result.figures[name]
+        assert png.stat().st_size > 10_000
+        with Image.open(png) as picture:
+            assert picture.format == "PNG" and picture.size[0] > 500 and picture.size[1] > 300
+        pixels = image.imread(png)
+        assert pixels.std() > 0.01                      # not a blank canvas
+    text = result.summary_path.read_text()
+    for name in ("path", "feed", "axes", "errors"):
+        assert f"![{name}]({name}.png)" in text
+    # the numbers in the summary are those computed directly from the offline arrays
+    m = compute_metrics(RunData.from_offline(xy_run.result, xy_run.program))
+    base = m.base
+    for axis in ("x", "y"):
+        e = base["axis_tracking_error"][axis]
+        assert (f"| {axis} | {number(e['max'])} | {number(e['rms'])} | "
+                f"{number(m.peak_times['axis_tracking_error'][axis])} | mm |") in text
+        for kind in ("velocity", "acceleration", "jerk"):
+            assert f"{number(base['limits_actual'][axis][kind]['max'])} / " in text
+    assert f"contour error (distance to the reference path): max {number(base['contour_error_mm_max'])} mm" in text
+    assert f"contour error Eq. 4.95: max {number(base['contour_error_eq_4_95_mm_max'])} mm" in text
+    feed = m.feed.to_dict()
+    assert (f"| reference (interpolator, Table 4.1) | {number(feed['reference']['max_percent'])} | "
+            f"{number(feed['reference']['mean_percent'])} |") in text
+    assert f"| {number(m.cycle.programmed_s)} s | {number(m.cycle.reference_motion_s)} s |" in text
+    assert "Samples: 1080 of 1080 expected (100 % of the run)." in text
+    assert "Real-time factor 2 " in text
+    assert "| WARN | drive_plant: limits | jerk limit exceeded on x |" in text
+    written = json.loads(result.metrics_path.read_text())
+    assert written["axis_tracking_error"] == base["axis_tracking_error"]
+    assert written["cycle_time"] == m.cycle.to_dict()
+    assert len(written["limit_violations"]) == len(m.violations)
+
+
+def test_truncated_bag_reports_the_recovered_fraction(xy_run, xy_bag, tmp_path):
+    bag = tmp_path / "killed"
+    shutil.copytree(xy_bag, bag)
+    (bag / "metadata.yaml").unlink()                    # what a SIGKILL leaves: no metadata, no summary
+    mcap = next(bag.glob("*.mcap"))
+    size = mcap.stat().st_size
+    with open(mcap, "r+b") as stream:
+        stream.truncate(int(size * 0.55))
+    result = bag_report(ReportOptions(bag=bag, output=tmp_path / "report"))
+    c = result.metrics.coverage
+    assert result.status == "incomplete" and not c.complete
+    assert 0 < c.samples < 1080 and c.expected_samples == 1080     # from the latched run state
+    assert c.sample_fraction == pytest.approx(c.samples / 1080)
+    assert c.bytes_read <= int(size * 0.55) and c.file_bytes == int(size * 0.55)
+    text = result.summary_path.read_text()
+    assert "**INCOMPLETE BAG**" in text
+    assert f"Samples: {c.samples} of 1080 expected ({number(100 * c.sample_fraction, 4)} % of the run)." in text
+    assert all(p.stat().st_size > 10_000 for p in result.figures.values())
+    # the truncated part is the run's start: its metrics are those of the offline prefix
+    prefix = compute_metrics(RunData.from_offline(xy_run.result, xy_run.program))
+    assert result.metrics.base["axis_tracking_error"]["x"]["max"] <= prefix.base["axis_tracking_error"]["x"]["max"]
+    # `bag recover` rewrites a finished bag of the same samples: still reported as an incomplete run
+    recover(bag, output=tmp_path / "recovered")
+    again = write_report(extract_run(tmp_path / "recovered"), tmp_path / "report2", plots=False)
+    assert again.status == "incomplete" and again.metrics.coverage.complete
+    assert again.metrics.coverage.samples == c.samples
+
+
+def test_a_hole_in_a_stream_ends_the_analysis_and_is_reported(xy_run, tmp_path):
+    bag = xy_run.bag(tmp_path / "holed", skip={("joint_states", 500)})
+    data = extract_run(bag)
+    assert data.n_samples == 500 and data.coverage.gaps == (("joint_states", 500),)
+    result = write_report(data, tmp_path / "report", plots=False)
+    assert result.status == "incomplete"
+    assert "Stream joint_states misses sample 500" in result.summary_path.read_text()
+
+
+def test_five_axis_actual_axes_from_the_tool_state(spiral_run, tmp_path):
+    bag = spiral_run.bag(tmp_path / "spiral")
+    data = extract_run(bag)
+    result = spiral_run.result
+    assert data.machine.name == "five_axis_trt" and data.actual_source == "tool_state"
+    np.testing.assert_allclose(data.actual, result.actual, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(data.axis_reference, result.axis_reference)
+    m = compute_metrics(data)
+    offline = result.metrics
+    for axis in data.axis_names:
+        assert m.base["axis_tracking_error"][axis]["max"] == pytest.approx(
+            offline["axis_tracking_error"][axis]["max"], rel=1e-6, abs=1e-12)
+    assert m.base["tool_tip_tracking_error_mm"]["max"] == pytest.approx(offline["tool_tip_tracking_error_mm"]["max"],
+                                                                        rel=1e-9)
+    assert m.base["orientation_error_rad_max"] == pytest.approx(offline["orientation_error_rad_max"], rel=1e-6,
+                                                                abs=1e-12)
+    report = write_report(data, tmp_path / "report")
+    assert "orientation error: max" in report.summary_path.read_text()
+    # without tool_state the encoders are the actual axes (quantized: within half a count)
+    encoders = extract_run(spiral_run.bag(tmp_path / "no_tool_state", roles=(
+        "tool_reference", "axis_reference", "joint_states", "axis_effort")))
+    assert encoders.actual_source == "encoder" and any("no tool_state" in n for n in encoders.notes)
+    np.testing.assert_allclose(encoders.actual[:, :3], result.actual[:, :3], atol=0.5e-3 + 1e-12)
+
+
+def test_cli_bag_report(xy_bag, tmp_path, capsys):
+    out = tmp_path / "cli"
+    assert main(["bag", "report", str(xy_bag), "-o", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "(complete)" in printed and "tracking max" in printed
+    assert {p.name for p in out.iterdir()} == {"summary.md", "metrics.json", "path.png", "feed.png", "axes.png",
+                                               "errors.png"}
+    bare = tmp_path / "bare"
+    assert main(["bag", "report", str(xy_bag), "-o", str(bare), "--no-plots", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["coverage"]["samples"] == 1080
+    assert {p.name for p in bare.iterdir()} == {"summary.md", "metrics.json"}
+
+
+def test_cli_errors_are_one_line(xy_bag, tmp_path, capsys):
+    assert main(["bag", "report", str(tmp_path / "nope"), "-o", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and re.search(r"nurbs-cnc bag: error: .*nope does not exist", err)
+    assert main(["bag", "report", str(xy_bag), "-o", str(tmp_path / "r"), "-m", "five_axis_trt"]) == 2
+    err = capsys.readouterr().err
+    assert "lack axes ['z', 'a', 'c']" in err
+    assert main(["bag", "report", str(xy_bag), "-o", str(tmp_path / "r"), "--namespace", "/other"]) == 2
+    assert "no /other/tool_reference topic" in capsys.readouterr().err
+    assert main(["bag", "report", str(xy_bag), "-o", str(tmp_path / "r"), "--settle-tolerance", "0"]) == 2
+    assert "settle tolerance must be a finite number > 0 mm" in capsys.readouterr().err
+
+
+def test_missing_topics_and_machine_are_named(xy_run, tmp_path):
+    bag = xy_run.bag(tmp_path / "no_refs", roles=("tool_reference", "joint_states"))
+    with pytest.raises(InputError, match=r"no \*/axis_reference topic of type trajectory_msgs/msg/JointTrajectory"):
+        extract_run(bag)
+    bare = tmp_path / "anonymous"
+    arrays = xy_run.arrays
+    documents, states = arrays.documents, arrays.run_states
+    arrays.documents, arrays.run_states = {}, []
+    try:
+        xy_run.bag(bare)
+    finally:
+        arrays.documents, arrays.run_states = documents, states
+    with pytest.raises(InputError, match="does not say which machine ran.*--machine NAME"):
+        extract_run(bare)
+    data = extract_run(bare, machine="xy_table")
+    assert data.feed is None and data.coverage.expected_samples is None
+    m = compute_metrics(data)
+    assert m.feed is None and any("no feed profile" in n for n in m.notes)
+
+
+def test_missing_matplotlib_names_the_plot_extra(xy_bag, tmp_path, monkeypatch, capsys):
+    import sys
+
+    for name in [m for m in sys.modules if m == "matplotlib" or m.startswith("matplotlib.")]:
+        monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, "matplotlib", None)
+    assert main(["bag", "report", str(xy_bag), "-o", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert "install the plot extra (pip install 'nurbs_cnc[plot]')" in err and "--no-plots" in err
+    assert not (tmp_path / "r").exists()                # failed before writing anything
+    assert main(["bag", "report", str(xy_bag), "-o", str(tmp_path / "r"), "--no-plots"]) == 0
