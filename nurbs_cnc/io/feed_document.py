@@ -26,13 +26,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.core.feed.profile import FeedProfile
+from nurbs_cnc.io.atomic import write_text_atomic
 
 FORMAT = "nurbs_cnc.feed_profile"
 VERSION = 1
@@ -54,18 +54,6 @@ def _nonfinite(value, path: str) -> str | None:
             if found:
                 return found
     return None
-
-
-def _umask() -> int:
-    """The process umask, read without setting it (os.umask would change it for every thread)."""
-    try:
-        with open("/proc/self/status", encoding="ascii") as status:
-            for line in status:
-                if line.startswith("Umask:"):
-                    return int(line.split()[1], 8)
-    except (OSError, ValueError):
-        pass
-    return 0o022
 
 
 def _section(value, name: str) -> dict | None:
@@ -170,30 +158,8 @@ class FeedDocument:
         return cls.from_dict(data)
 
     def to_file(self, path: str | os.PathLike) -> Path:
-        """Write atomically: a temporary file in the same directory, then rename over ``path``.
-
-        A failure (serialization, disk) leaves no partial file and any previous file intact.
-        """
-        text = self.to_json()
-        target = Path(path)
-        directory = target.parent if str(target.parent) else Path(".")
-        if not directory.is_dir():
-            raise InputError(f"cannot write {str(target)!r}: directory {str(directory)!r} does not exist")
-        fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{target.name}.", suffix=".tmp")
-        try:
-            os.chmod(tmp, 0o666 & ~_umask())          # mkstemp makes it 0600; a document is for sharing
-            with os.fdopen(fd, "w", encoding="utf-8") as handle:
-                handle.write(text)
-                handle.flush()
-                os.fsync(handle.fileno())
-            os.replace(tmp, target)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except FileNotFoundError:
-                pass
-            raise
-        return target
+        """Write atomically (see :func:`nurbs_cnc.io.atomic.write_text_atomic`)."""
+        return write_text_atomic(path, self.to_json())
 
     @classmethod
     def from_file(cls, path: str | os.PathLike) -> "FeedDocument":

@@ -25,7 +25,6 @@ import dataclasses
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping
@@ -37,6 +36,7 @@ from nurbs_cnc.core.geometry.arclength import ArcLengthTable, arc_length
 from nurbs_cnc.core.geometry.basis import distinct_knots
 from nurbs_cnc.core.geometry.double_spline import DoubleSpline
 from nurbs_cnc.core.geometry.nurbs import NurbsCurve
+from nurbs_cnc.io.atomic import write_text_atomic
 
 __all__ = ["FORMAT", "VERSION", "UNITS", "ToolpathDocument"]
 
@@ -291,29 +291,8 @@ class ToolpathDocument:
         return cls.from_dict(data)
 
     def to_file(self, path: str | os.PathLike) -> Path:
-        """Write atomically: a temporary file in the same directory, then rename over ``path``.
-
-        A failure (serialization, disk) leaves no partial file and any previous file intact.
-        """
-        text = self.to_json()
-        target = Path(path)
-        directory = target.parent if str(target.parent) else Path(".")
-        if not directory.is_dir():
-            raise InputError(f"cannot write {str(target)!r}: directory {str(directory)!r} does not exist")
-        fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{target.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8") as handle:
-                handle.write(text)
-                handle.flush()
-                os.fsync(handle.fileno())
-            os.replace(tmp, target)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except FileNotFoundError:
-                pass
-            raise
-        return target
+        """Write atomically (see :func:`nurbs_cnc.io.atomic.write_text_atomic`)."""
+        return write_text_atomic(path, self.to_json())
 
     @classmethod
     def from_file(cls, path: str | os.PathLike) -> "ToolpathDocument":
