@@ -85,8 +85,8 @@ class FeedCorrectionPolynomial:
         steps = np.diff(s)
         if np.any(steps <= 0):
             i = int(np.argmax(steps <= 0))
-            raise InputError(f"s_breaks must increase strictly: s_breaks[{i + 1}] = {s[i + 1]!r} <= "
-                             f"s_breaks[{i}] = {s[i]!r} mm")
+            raise InputError(f"s_breaks must increase strictly: s_breaks[{i + 1}] = {float(s[i + 1])!r} <= "
+                             f"s_breaks[{i}] = {float(s[i])!r} mm")
         if u_breaks is None:
             u = np.concatenate((theta[:, -1], [theta[-1].sum()]))
         else:
@@ -168,7 +168,7 @@ class FeedCorrectionPolynomial:
             where = f"s[{i}]" if x.ndim else "s"
             if math.isnan(flat[i]):
                 raise InputError(f"{where} is NaN")
-            raise DomainError(f"{where} = {flat[i]!r} mm is outside the feed correction range [{lo!r}, {hi!r}] mm")
+            raise DomainError(f"{where} = {float(flat[i])!r} mm is outside the feed correction range [{lo!r}, {hi!r}] mm")
         return x
 
     def segment_index(self, s) -> np.ndarray:

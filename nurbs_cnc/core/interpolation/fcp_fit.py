@@ -185,11 +185,11 @@ def fit_feed_correction(curve, arc_table, eps_mse: float = 1e-12) -> FeedCorrect
     steps = np.diff(s)
     if np.any(steps <= 0):
         i = int(np.argmax(steps <= 0)) + 1
-        raise InputError(f"the (u, s) table must increase strictly in s: s[{i}] = {s[i]!r} <= s[{i - 1}] = "
-                         f"{s[i - 1]!r} mm (a zero-length piece of the curve)")
+        raise InputError(f"the (u, s) table must increase strictly in s: s[{i}] = {float(s[i])!r} <= s[{i - 1}] = "
+                         f"{float(s[i - 1])!r} mm (a zero-length piece of the curve)")
     u0, um = curve.domain
     if abs(u[0] - u0) > 1e-12 * max(1.0, abs(u0)) or abs(u[-1] - um) > 1e-12 * max(1.0, abs(um)):
-        raise InputError(f"the (u, s) table runs over u = [{u[0]!r}, {u[-1]!r}], not over the curve domain "
+        raise InputError(f"the (u, s) table runs over u = [{float(u[0])!r}, {float(u[-1])!r}], not over the curve domain "
                          f"[{u0!r}, {um!r}]: it belongs to another curve")
     u_s, u_ss = boundary_slopes(curve, u)
 

@@ -10,6 +10,13 @@ to the commanded displacement s_k: the central difference has an O(Ts^2 J) error
 error remains. It is expressed in percent of the reference feed - by default the largest
 commanded feed, i.e. the programmed feed of a constant-feed move - rather than of the local
 commanded feed, which goes to 0 at the ends of the move and would turn rounding into percent.
+
+At a turn much sharper than the feed step (radius comparable to V Ts) Eq. 4.93 itself sees the
+chord instead of the arc: the estimate is low by about (V Ts kappa)^2 / 6 for any interpolator,
+exact or not (0.017 % at kappa = 0.4 1/mm, 50 mm/s, 1 ms; tens of percent at kappa = 20 1/mm).
+Passing ``reference_positions`` - the positions of the exact arc-length interpolation
+(:func:`~.exact.arc_length_inverse`) - compares the estimate with the same estimate of the exact
+motion instead, which leaves only the interpolator's error.
 """
 from __future__ import annotations
 
@@ -90,7 +97,8 @@ class FeedFluctuation:
         }
 
 
-def feed_fluctuation(positions, s, Ts: float, reference_feed: float | None = None) -> FeedFluctuation:
+def feed_fluctuation(positions, s, Ts: float, reference_feed: float | None = None, *,
+                     reference_positions=None) -> FeedFluctuation:
     """Feed fluctuation of reference positions against the commanded displacement (Eq. 4.93-4.94).
 
     Parameters
@@ -103,6 +111,9 @@ def feed_fluctuation(positions, s, Ts: float, reference_feed: float | None = Non
         Sampling period, s (> 0).
     reference_feed : float, optional
         Feed the percentages refer to (> 0); default: the largest commanded feed.
+    reference_positions : array_like, shape (N, d), optional
+        Positions of the exact interpolation of the same s_k; when given, the commanded feed is
+        their Eq. 4.93 estimate instead of the central difference of s_k.
     """
     x = np.asarray(positions, dtype=float)
     s = np.asarray(s, dtype=float)
@@ -121,7 +132,16 @@ def feed_fluctuation(positions, s, Ts: float, reference_feed: float | None = Non
         if bad.size:
             raise InputError(f"{name} has a non-finite entry at index {tuple(int(v) for v in bad[0])}")
     feed = np.linalg.norm(central_difference(x, Ts), axis=1)                  # Eq. 4.93-4.94
-    commanded = central_difference(s, Ts)
+    if reference_positions is None:
+        commanded = central_difference(s, Ts)
+    else:
+        ref = np.asarray(reference_positions, dtype=float)
+        ref = ref[:, None] if ref.ndim == 1 else ref
+        if ref.shape != x.shape:
+            raise InputError(f"reference_positions must have the shape of positions {x.shape}, got {ref.shape}")
+        if not np.all(np.isfinite(ref)):
+            raise InputError("reference_positions has a non-finite entry")
+        commanded = np.linalg.norm(central_difference(ref, Ts), axis=1)
     if reference_feed is None:
         reference_feed = float(np.max(np.abs(commanded)))
         if not reference_feed > 0:

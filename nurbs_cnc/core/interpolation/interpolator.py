@@ -31,6 +31,7 @@ import numpy as np
 from nurbs_cnc.core.errors import DomainError, InputError
 from nurbs_cnc.core.geometry.double_spline import DoubleSpline
 from nurbs_cnc.core.geometry.nurbs import NurbsCurve
+from nurbs_cnc.core.interpolation.exact import arc_length_inverse
 from nurbs_cnc.core.interpolation.fcp import FeedCorrectionPolynomial
 from nurbs_cnc.core.interpolation.fcp_fit import fit_feed_correction
 from nurbs_cnc.core.interpolation.fluctuation import FeedFluctuation, feed_fluctuation
@@ -65,7 +66,7 @@ def displacement_from_feed(feed, Ts: float) -> np.ndarray:
         raise InputError(f"feed must be a 1-D sequence V(k) of >= 1 values, got shape {V.shape}")
     bad = np.flatnonzero(~np.isfinite(V) | (V < 0))
     if bad.size:
-        raise InputError(f"feed V[{bad[0]}] = {V[bad[0]]!r} mm/s must be finite and >= 0")
+        raise InputError(f"feed V[{bad[0]}] = {float(V[bad[0]])!r} mm/s must be finite and >= 0")
     return np.concatenate(([0.0], np.cumsum(V * Ts)))
 
 
@@ -104,11 +105,12 @@ class InterpolationResult:
         """compute_time / K, s."""
         return self.compute_time / max(1, self.u.size)
 
-    def fluctuation(self, Ts: float, reference_feed: float | None = None) -> FeedFluctuation:
-        """Eq. 4.93-4.94 statistics of the tool-tip positions against s(k)."""
+    def fluctuation(self, Ts: float, reference_feed: float | None = None, reference_positions=None) -> FeedFluctuation:
+        """Eq. 4.93-4.94 statistics of the tool-tip positions against s(k) (or against the positions
+        of the exact interpolation, see :func:`~.fluctuation.feed_fluctuation`)."""
         if self.position is None:
             raise InputError("this result was computed without the pose; call interpolate(..., pose=True)")
-        return feed_fluctuation(self.position, self.s, Ts, reference_feed)
+        return feed_fluctuation(self.position, self.s, Ts, reference_feed, reference_positions=reference_positions)
 
     def summary(self) -> dict:
         return {
@@ -165,7 +167,7 @@ class Interpolator:
         u_tab = np.asarray(arc_table.u)
         if abs(u_tab[0] - self.domain[0]) > 1e-12 * max(1.0, abs(self.domain[0])) or \
                 abs(u_tab[-1] - self.domain[1]) > 1e-12 * max(1.0, abs(self.domain[1])):
-            raise InputError(f"the arc-length table covers u = [{u_tab[0]!r}, {u_tab[-1]!r}], not the curve "
+            raise InputError(f"the arc-length table covers u = [{float(u_tab[0])!r}, {float(u_tab[-1])!r}], not the curve "
                              f"domain {self.domain!r}: it belongs to another curve")
         if taylor_order not in (1, 2):
             raise InputError(f"taylor_order must be 1 or 2, got {taylor_order!r}")
@@ -180,7 +182,7 @@ class Interpolator:
             if not isinstance(fcp, FeedCorrectionPolynomial):
                 raise InputError(f"fcp must be a FeedCorrectionPolynomial, got {type(fcp).__name__}")
             if abs(fcp.length - self.length) > 1e-9 * self.length or fcp.s_breaks[0] != 0.0:
-                raise InputError(f"the feed correction polynomial covers s = [{fcp.s_breaks[0]!r}, {fcp.length!r}] mm "
+                raise InputError(f"the feed correction polynomial covers s = [{float(fcp.s_breaks[0])!r}, {fcp.length!r}] mm "
                                  f"but the path runs over [0, {self.length!r}] mm: it was fitted to another table")
             if any(abs(a - b) > 1e-12 * max(1.0, abs(b)) for a, b in zip(fcp.domain, self.domain)):
                 raise InputError(f"the feed correction polynomial maps onto u = {fcp.domain!r}, not the curve "
@@ -230,18 +232,18 @@ class Interpolator:
             raise InputError(f"s must be a 1-D sequence of >= 1 displacements, got shape {s.shape}")
         bad = np.flatnonzero(~np.isfinite(s))
         if bad.size:
-            raise InputError(f"s[{bad[0]}] = {s[bad[0]]!r} is not finite")
+            raise InputError(f"s[{bad[0]}] = {float(s[bad[0]])!r} is not finite")
         back = np.flatnonzero(np.diff(s) < 0)
         if back.size:
             k = int(back[0]) + 1
-            raise InputError(f"s must be non-decreasing (the tool moves forward or holds): s[{k}] = {s[k]!r} < "
-                             f"s[{k - 1}] = {s[k - 1]!r} mm")
+            raise InputError(f"s must be non-decreasing (the tool moves forward or holds): s[{k}] = {float(s[k])!r} < "
+                             f"s[{k - 1}] = {float(s[k - 1])!r} mm")
         if s[0] < 0:
-            raise DomainError(f"s[0] = {s[0]!r} mm is before the start of the path (s >= 0)")
+            raise DomainError(f"s[0] = {float(s[0])!r} mm is before the start of the path (s >= 0)")
         slack = LENGTH_SLACK * self.length
         if s[-1] > self.length + slack:
             k = int(np.argmax(s > self.length + slack))
-            raise DomainError(f"s[{k}] = {s[k]!r} mm is past the end of the path, S = {self.length!r} mm")
+            raise DomainError(f"s[{k}] = {float(s[k])!r} mm is past the end of the path, S = {self.length!r} mm")
         return np.minimum(s, self.length)
 
     def parameters(self, s) -> np.ndarray:
@@ -297,6 +299,11 @@ class Interpolator:
         return InterpolationResult(method=self.method, status=status, s=s, u=u, position=position,
                                    orientation=orientation, end_gap=end_gap, clamped_steps=clamped,
                                    fallbacks=int(extra.get("fallbacks", 0)), compute_time=elapsed, details=details)
+
+    def exact_positions(self, s) -> np.ndarray:
+        """C(u(s)) with the exact arc-length inverse (:func:`~.exact.arc_length_inverse`): the reference a
+        perfect interpolator would command; offline only."""
+        return self.curve(arc_length_inverse(self.curve, self.arc_table, self._check_displacements(s)))
 
     def pose(self, u):
         """(C(u), O(u) or None): tool tip [mm] and unit tool axis; vectorized over u."""

@@ -1,10 +1,10 @@
 """Toolpaths and displacement profiles for the interpolation tests.
 
 * ``fan_toolpath``: a fan-like quintic built here (the thesis' 89 fan points are not published): a
-  four-blade rose r = a cos(2 theta), 125 x 125 mm, 605.5 mm long, whose four blade tips are its
-  sharpest turns; least-squares fitted with 55 control points to samples whose parameter runs
-  faster through the tips (a dip of the parametric speed there, like a fitted toolpath's corners),
-  so natural interpolation fluctuates by about 35 % as in Table 4.1.
+  four-blade rose, 125 x 125 mm, 605.5 mm long, 55 control points, whose four blade tips are its
+  sharpest turns. Its turns are gentle enough (0.08 1/mm) for Eq. 4.93 to measure the interpolators
+  rather than the chord over 2 Ts; natural interpolation fluctuates by 35 % on it, as in Table 4.1.
+  (The fitter's fan, ``nurbs_cnc.examples.fan_toolpath``, has turns of 29 1/mm; see test_study.py.)
 * ``spiral_toolpath``: the tool tip of Eq. 4.96 over u in [0, 4 pi] (seed length note), 100 points
   linear in u, 21 control points (Sec. 4.7).
 * ``displacement``: s(k) of the feed engineer's rest-to-rest limited-jerk profile at constant feed.
@@ -28,18 +28,14 @@ def _uniform_knots(n_ctrl: int, p: int) -> np.ndarray:
     return np.r_[np.zeros(p + 1), np.linspace(0.0, 1.0, n_ctrl - p + 1)[1:-1], np.ones(p + 1)]
 
 
-def build_fan(n_ctrl: int = 55, degree: int = 5, a: float = 62.5, dip: float = 1.5, width: float = 45.0) -> NurbsCurve:
-    theta = np.pi / 4 + np.linspace(0.0, 2 * np.pi, 200001)         # start on the centre crossing
+def build_fan(n_ctrl: int = 55, degree: int = 5, a: float = 62.5, n_points: int = 400) -> NurbsCurve:
+    """Four-blade rose r = a cos(2 theta) about (a, a): 125 x 125 mm, 605.5 mm, its four blade tips the
+    sharpest turns (0.08 1/mm). Points at equal polar angle, parameterized uniformly (t = theta / 2 pi),
+    so the parametric speed a (cos^2 2theta + 4 sin^2 2theta)^(1/2) halves at every tip."""
+    t = np.linspace(0.0, 1.0, n_points)
+    theta = np.pi / 4 + 2 * np.pi * t                                # start on the centre crossing
     r = a * np.cos(2 * theta)
-    P = np.column_stack([a + r * np.cos(theta), a + r * np.sin(theta)])
-    d = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))))
-    tips = d[-1] * (np.arange(4) / 4 + 1 / 8)
-    # Parameter density along the path: 1 + dip at every tip (Gaussian of the given width, mm).
-    g = 1.0 + dip * np.exp(-(((d[:, None] - tips[None, :]) / width) ** 2)).sum(axis=1)
-    G = np.concatenate(([0.0], np.cumsum(0.5 * (g[1:] + g[:-1]) * np.diff(d))))
-    t = np.linspace(0.0, 1.0, 600)
-    at = np.interp(t, G / G[-1], d)
-    Q = np.column_stack([np.interp(at, d, P[:, 0]), np.interp(at, d, P[:, 1])])
+    Q = np.column_stack([a + r * np.cos(theta), a + r * np.sin(theta)])
     U = _uniform_knots(n_ctrl, degree)
     return NurbsCurve(make_lsq_spline(t, Q, U, k=degree).c, U, degree)
 
