@@ -72,7 +72,7 @@ def fan_displacement(fan_toolpath):
     return constant_feed_displacement(fan_toolpath[1].length, FAN["feed"], FAN["A"], FAN["J"], FAN["Ts"])
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def displacement():
     """``displacement(length, feed, A, J, Ts)`` -> s(k)."""
     return constant_feed_displacement
