@@ -2,6 +2,9 @@
 included; SIGINT finishes the bag; after SIGKILL the complete chunks are recovered."""
 from __future__ import annotations
 
+import signal
+import subprocess
+import sys
 import time
 
 import pytest
@@ -80,7 +83,8 @@ def test_only_the_given_topics_and_best_effort_publishers(tmp_path, processes, w
                             "-p", "topics:=['/u/b']", module=RECORDER)
     published = wait_json(report, 90, publisher)
     time.sleep(0.3)
-    assert processes.stop(recorder) == 0 and processes.stop(other) == 0
+    assert processes.stop(recorder, sig=signal.SIGTERM) == 0  # SIGTERM finishes the bag too
+    assert processes.stop(other) == 0
     got, _, qos = _read(bag, typestore)
     assert set(got) == {"/u/a"}
     assert qos["/u/a"][0].reliability.name == "BEST_EFFORT"
@@ -121,3 +125,16 @@ def test_sigkilled_recorder_is_recovered_up_to_its_last_chunk(tmp_path, processe
         kept = got.get(topic, [])
         assert _same(kept, published[topic][:len(kept)])  # a prefix: nothing reordered or altered
     assert 1500 <= len(got["/k/a"]) + len(got["/k/b"]) < 4000
+
+
+def test_bad_parameters_are_one_clear_error(tmp_path):
+    from nurbs_cnc.ros import environment
+
+    for params, message in ((["-p", f"output:={tmp_path / 'x'}"], "nothing to record"),
+                            (["-p", "all:=true", "-p", "compression:=gzip"], "compression must be one of"),
+                            (["-p", "all:=true", "-p", "exclude:=(("], "exclude is not a regular expression")):
+        done = subprocess.run([sys.executable, "-m", RECORDER, "--ros-args", *params],
+                              env=environment.child_environment(), capture_output=True, text=True,
+                              timeout=60, cwd=tmp_path)
+        assert done.returncode == 2, done.stderr
+        assert message in done.stderr

@@ -8,10 +8,11 @@
    ``mcap`` library writer underneath ours (floor), measured in the same run.
 2. Recorder node: a publisher process plays the 5-axis graph's traffic, 10 messages per 1 ms
    simulation step (/clock, tool_reference, axis_reference, 5 x axis_effort, joint_states,
-   tool_state), at increasing step rates; the recorder (``all:=true``) must record every
-   message. Reports what it recorded, dropped, its CPU share and MB/s, without and with zstd,
-   against a naive recorder on rclpy's SingleThreadedExecutor (one callback per message, same
-   writer) as the peer.
+   tool_state), at increasing step rates (the Python publisher tops out near 20k msgs/s);
+   the recorder (``all:=true``) must record every message. Reports what it recorded, dropped,
+   its CPU share of one core, MB/s and memory, without and with zstd, with publisher and
+   subscription history depth 1000 and 10000, against a naive recorder on rclpy's
+   SingleThreadedExecutor (one callback per message, same writer) as the peer.
 3. Player: the recorded bag is played at rate 1 into the recorder; reports the player's
    schedule lateness and whether every message went round.
 
@@ -122,7 +123,7 @@ def bench_writer(n: int) -> None:
 
 
 # -- 2. recorder node -------------------------------------------------------------------------
-def publisher_main(steps_per_s: float, duration: float, out: str) -> None:
+def publisher_main(steps_per_s: float, duration: float, out: str, depth: int) -> None:
     """The 5-axis graph's traffic from one process (run as a child of this script)."""
     from nurbs_cnc.ros import environment
 
@@ -136,7 +137,7 @@ def publisher_main(steps_per_s: float, duration: float, out: str) -> None:
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
     node = rclpy.create_node("bench_graph")
-    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
     kinds = {"/clock": Clock, "/cnc/tool_reference": PoseStamped, "/cnc/axis_reference": JointTrajectory,
              "/cnc/axis_effort": JointState, "/cnc/joint_states": JointState, "/cnc/tool_state": PoseStamped}
     publishers = {name: node.create_publisher(cls, name, qos) for name, cls in kinds.items()}
@@ -182,7 +183,7 @@ def publisher_main(steps_per_s: float, duration: float, out: str) -> None:
     rclpy.try_shutdown()
 
 
-def naive_recorder_main(output: str) -> None:
+def naive_recorder_main(output: str, depth: int) -> None:
     """Peer: rclpy SingleThreadedExecutor, one raw callback per message, the same BagWriter."""
     from nurbs_cnc.ros import environment
 
@@ -197,7 +198,7 @@ def naive_recorder_main(output: str) -> None:
     writer = BagWriter(output)
     executor = rclpy.executors.SingleThreadedExecutor()
     executor.add_node(node)
-    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
     subscribed = set()
     last = 0.0
     while not stop:
@@ -235,23 +236,23 @@ def _cpu(pid) -> float:
 
 
 def bench_recorder_run(env, tmp: Path, steps_per_s: float, duration: float, compression: str,
-                       naive: bool) -> dict:
+                       naive: bool, depth: int) -> dict:
     from nurbs_cnc.bag.metadata import read_metadata
 
-    bag = tmp / f"rec_{'naive' if naive else 'drain'}_{compression}_{int(steps_per_s)}"
+    bag = tmp / f"rec_{'naive' if naive else 'drain'}_{compression}_{int(steps_per_s)}_{depth}"
     report = tmp / f"pub_{bag.name}.json"
     if naive:
-        recorder_cmd = [sys.executable, __file__, "naive-recorder", str(bag)]
+        recorder_cmd = [sys.executable, __file__, "naive-recorder", str(bag), str(depth)]
     else:
         recorder_cmd = [sys.executable, "-m", "nurbs_cnc.ros.nodes.bag_recorder", "--ros-args",
                         "-p", f"output:={bag}", "-p", "all:=true", "-p", f"compression:={compression}",
-                        "-p", "exclude:=^/(rosout|parameter_events)$"]
+                        "-p", "exclude:=^/(rosout|parameter_events)$", "-p", f"qos_depth:={depth}"]
     recorder = subprocess.Popen(recorder_cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     publisher = None
     try:
         time.sleep(1.0)
         publisher = subprocess.Popen([sys.executable, __file__, "publish", str(steps_per_s), str(duration),
-                                      str(report)], env=env)
+                                      str(report), str(depth)], env=env)
         deadline = time.monotonic() + 60
         marker = Path(str(report) + ".start")
         while not marker.exists():
@@ -267,6 +268,9 @@ def bench_recorder_run(env, tmp: Path, steps_per_s: float, duration: float, comp
             time.sleep(0.01)
         result = json.loads(report.read_text())
         cpu = _cpu(recorder.pid) - cpu_start
+        import psutil
+
+        rss = psutil.Process(recorder.pid).memory_info().rss
         publisher.wait(30)
         time.sleep(0.5)
     finally:
@@ -280,7 +284,7 @@ def bench_recorder_run(env, tmp: Path, steps_per_s: float, duration: float, comp
     got = sum(min(recorded.get(name, 0), count) for name, count in published.items())
     size = sum(p.stat().st_size for p in bag.iterdir())
     return {"published": total, "recorded": got, "elapsed": result["elapsed"],
-            "rate": total / result["elapsed"], "cpu": cpu, "bag_mb": size / 1e6,
+            "rate": total / result["elapsed"], "cpu": cpu, "bag_mb": size / 1e6, "rss": rss,
             "bag": bag}
 
 
@@ -291,20 +295,20 @@ def bench_recorder(duration: float, rates: list[float]) -> Path | None:
     env = environment.child_environment(domain_id=claim.domain_id)
     tmp = Path(tempfile.mkdtemp(prefix="bench_bag_"))
     print(f"\n== 2. recorder node vs a publisher process: 10 messages per simulation step, {duration:.0f} s each")
-    print(f"{'recorder':28s} {'steps/s':>7s} {'msgs/s':>8s} {'recorded':>9s} {'dropped':>8s} "
-          f"{'CPU':>5s} {'MB/s':>6s}")
+    print(f"{'recorder':22s} {'depth':>6s} {'steps/s':>7s} {'msgs/s':>8s} {'recorded':>9s} {'dropped':>8s} "
+          f"{'CPU':>5s} {'MB/s':>6s} {'RSS MB':>7s}")
     keep = None
+    configurations = (("drain loop (none)", "none", False, 1000), ("drain loop (zstd)", "zstd", False, 1000),
+                      ("naive executor, peer", "none", True, 1000), ("drain loop (none)", "none", False, 10000))
     try:
         for rate in rates:
-            for label, compression, naive in (("drain loop (none)", "none", False),
-                                              ("drain loop (zstd)", "zstd", False),
-                                              ("naive executor, peer", "none", True)):
-                run = bench_recorder_run(env, tmp, rate, duration, compression, naive)
+            for label, compression, naive, depth in configurations:
+                run = bench_recorder_run(env, tmp, rate, duration, compression, naive, depth)
                 share = run["cpu"] / run["elapsed"]  # of one core, over the publishing window
-                print(f"{label:28s} {rate:7.0f} {run['rate']:8.0f} {run['recorded']:9d} "
+                print(f"{label:22s} {depth:6d} {rate:7.0f} {run['rate']:8.0f} {run['recorded']:9d} "
                       f"{run['published'] - run['recorded']:8d} {share:5.0%} "
-                      f"{run['bag_mb'] / run['elapsed']:6.2f}")
-                if label.startswith("drain loop (none)") and rate == rates[0]:
+                      f"{run['bag_mb'] / run['elapsed']:6.2f} {run['rss'] / 1e6:7.0f}")
+                if keep is None and not naive and compression == "none":
                     keep = run["bag"]
         return keep
     finally:
@@ -360,8 +364,8 @@ def main() -> None:
 
 if __name__ == "__main__":
     if len(sys.argv) > 1 and sys.argv[1] == "publish":
-        publisher_main(float(sys.argv[2]), float(sys.argv[3]), sys.argv[4])
+        publisher_main(float(sys.argv[2]), float(sys.argv[3]), sys.argv[4], int(sys.argv[5]))
     elif len(sys.argv) > 1 and sys.argv[1] == "naive-recorder":
-        naive_recorder_main(sys.argv[2])
+        naive_recorder_main(sys.argv[2], int(sys.argv[3]))
     else:
         main()

@@ -17,7 +17,8 @@ chunk_size         int          uncompressed chunk size [B] (default 786432, as 
 chunk_interval     double       close a chunk after this many seconds (default 1.0): bounds
                                 what a SIGKILL loses (``nurbs-cnc bag recover`` reads the rest)
 discovery_period   double       seconds between looks for new topics (default 0.1)
-qos_depth          int          history depth of the subscriptions (default 1000)
+qos_depth          int          history depth of the subscriptions (default 10000: about
+                                1 s of the 5-axis graph's busiest topic to catch up from)
 fsync              bool         fsync each chunk (default false)
 =================  ===========  =============================================================
 
@@ -62,7 +63,7 @@ class RecorderOptions:
     chunk_size: int = DEFAULT_CHUNK_SIZE
     chunk_interval: float = 1.0
     discovery_period: float = 0.1
-    qos_depth: int = 1000
+    qos_depth: int = 10000
     fsync: bool = False
 
     def __post_init__(self):
@@ -91,7 +92,7 @@ def options_from_parameters(node) -> RecorderOptions:
 
     defaults = dict(output="", all=False, exclude="", include_hidden=False, compression="none",
                     chunk_size=DEFAULT_CHUNK_SIZE, chunk_interval=1.0, discovery_period=0.1,
-                    qos_depth=1000, fsync=False)
+                    qos_depth=10000, fsync=False)
     values = {name: node.declare_parameter(name, value).value for name, value in defaults.items()}
     node.declare_parameter("topics", Parameter.Type.STRING_ARRAY)
     try:
