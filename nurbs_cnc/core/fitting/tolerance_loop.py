@@ -185,6 +185,7 @@ def _admissible_knot(U: np.ndarray, degree: int, u_star: float, u_bar: np.ndarra
     mids = 0.5 * (near[:-1] + near[1:])
     candidates += [u_star] + sorted(mids.tolist(), key=lambda m: abs(m - u_star))
     scale = U[-1] - U[0]
+    inner = u_bar[1:-1]  # the end points are fixed by the end conditions: they determine nothing
     for u_hat in candidates:
         if not U[0] < u_hat < U[-1]:
             continue
@@ -192,7 +193,7 @@ def _admissible_knot(U: np.ndarray, degree: int, u_star: float, u_bar: np.ndarra
         left, right = U[at - 1], U[at]
         if u_hat - left <= 1e-9 * scale or right - u_hat <= 1e-9 * scale:
             continue
-        if not (np.any((u_bar >= left) & (u_bar < u_hat)) and np.any((u_bar >= u_hat) & (u_bar < right))):
+        if not (np.any((inner >= left) & (inner < u_hat)) and np.any((inner >= u_hat) & (inner < right))):
             continue
         return float(u_hat)
     return None

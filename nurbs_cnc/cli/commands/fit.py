@@ -1,0 +1,136 @@
+"""``nurbs-cnc fit CL_FILE -o toolpath.json``: fit the double-spline toolpath to a CL file (Ch. 3).
+
+Reads CSV / APT CLDATA / G-code (see nurbs_cnc.io.cl_files), runs the tolerance loop of Fig. 3.9
+and writes the versioned toolpath document (atomically: a failed fit or bad input leaves no
+file). A tolerance given as ``none`` is not checked.
+"""
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+
+
+def _tolerance(text: str):
+    if text.strip().lower() in ("none", "off"):
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number or 'none', got {text!r}") from None
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "fit", help="fit a double-spline NURBS toolpath to a CL file (CSV, APT, G-code)",
+        description="Fit a double-spline NURBS toolpath to CL data (thesis Ch. 3) and write the toolpath document.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    parser.add_argument("cl_file", metavar="CL_FILE", help="CL data: .csv/.txt (x y z [i j k]), .apt/.cl (GOTO), "
+                        ".nc/.gcode (G00/G01 with I J K or A C)")
+    parser.add_argument("-o", "--output", metavar="FILE", required=True, help="toolpath document to write (JSON)")
+    parser.add_argument("--format", choices=("csv", "apt", "gcode"), default=None,
+                        help="CL format (default: from the extension or the content)")
+    parser.add_argument("--units", choices=("mm", "inch"), default=None, help="units of a CSV file without a units comment")
+    parser.add_argument("--machine", default="five_axis_trt", help="machine whose kinematics convert G-code A/C words")
+    fit = parser.add_argument_group("fit (thesis Sec. 3.4)")
+    fit.add_argument("--degree", type=int, default=3, help="spline degree p")
+    fit.add_argument("--tol-position", type=_tolerance, default=0.02, metavar="MM",
+                     help="largest point error e_max (Eq. 3.53), mm, or none")
+    fit.add_argument("--tol-chord", type=_tolerance, default=0.005, metavar="Q",
+                     help="chord-error sum (Eq. 3.55), or none")
+    fit.add_argument("--tol-orientation", type=_tolerance, default=0.001, metavar="RAD",
+                     help="largest orientation error (Eq. 3.54), rad, or none")
+    fit.add_argument("--gamma", type=float, default=1.0, help="point-error weight (Eq. 3.66)")
+    fit.add_argument("--beta", type=float, default=1.0e3, help="chord-error weight (Eq. 3.66)")
+    fit.add_argument("--alpha", type=float, default=1.0e-8,
+                     help="jerk weight (Eq. 3.66); scale-dependent: int |C_uuu|^2 du grows with the path length")
+    fit.add_argument("--max-control-points", type=int, default=None, metavar="N",
+                     help="cap on the control points (default: the number of points)")
+    fit.add_argument("--initial-control-points", type=int, default=None, metavar="N",
+                     help="start count (default floor((M+1)/20) + 1)")
+    fit.add_argument("--insertions-per-iteration", type=int, default=None, metavar="N",
+                     help="nodes added per pass (default max(1, (n+1)//50))")
+    fit.add_argument("--tool-axis-length", type=float, default=10.0, metavar="MM", help="H of Eq. 3.47")
+    fit.add_argument("--closed", choices=("auto", "yes", "no"), default="auto",
+                     help="closed path (C2 seam); auto: when the last point equals the first")
+    fit.add_argument("--start-continuity", type=int, choices=(0, 1, 2), default=2,
+                     help="derivatives fixed at the start (and the seam): Eq. 3.20-3.21")
+    fit.add_argument("--duplicates", choices=("reject", "drop"), default="reject",
+                     help="a point repeating its predecessor: reject the file or drop the point")
+    out = parser.add_argument_group("output")
+    out.add_argument("--arc-eps", type=float, default=1e-12, help="tolerance of the arc-length table (Eq. 3.59)")
+    out.add_argument("--keep-best", action="store_true",
+                     help="write the best fit even when the tolerances were not met (exit code 1)")
+    out.add_argument("--json", action="store_true", help="print the fit report as JSON on stdout")
+    verbosity = out.add_mutually_exclusive_group()
+    verbosity.add_argument("--progress", action="store_true", help="print every pass of the loop on stderr")
+    verbosity.add_argument("--quiet", action="store_true", help="no progress or summary on stderr")
+    parser.set_defaults(func=run)
+
+
+def _with_line(error, cl) -> str:
+    """The message, with the file line of the first 'point k' it names."""
+    text = str(error)
+    match = re.search(r"\bpoint (\d+)\b", text)
+    if match and cl.lines is not None:
+        k = int(match.group(1))
+        if 0 <= k < cl.n_points:
+            return f"{cl.source_id}:{cl.line_of(k)}: {text}"
+    return f"{cl.source_id}: {text}"
+
+
+def _summary(report) -> str:
+    parts = [f"{report.status}: {report.control_points} control points (from {report.initial_control_points}, "
+             f"{report.iterations} node insertions)",
+             f"max / mean point error {report.max_error:.6g} / {report.mean_error:.6g} mm",
+             f"chord-error sum {report.chord_error_sum:.6g}"]
+    if report.max_orientation_error is not None:
+        parts.append(f"max orientation error {report.max_orientation_error * 1e3:.6g} mrad")
+    parts.append(f"length {report.length:.6f} mm, {report.elapsed_s:.3g} s")
+    return ", ".join(parts)
+
+
+def run(args) -> int:
+    import json
+
+    from nurbs_cnc.core.errors import ConvergenceError, InputError
+    from nurbs_cnc.core.fitting import FitOptions, fit_toolpath
+    from nurbs_cnc.io.cl_files import read_cl
+
+    cl = read_cl(args.cl_file, args.format, units=args.units, machine=args.machine)
+    closed = {"auto": None, "yes": True, "no": False}[args.closed]
+    try:
+        options = FitOptions(
+            degree=args.degree, tol_position=args.tol_position, tol_chord=args.tol_chord,
+            tol_orientation=args.tol_orientation, gamma=args.gamma, beta=args.beta, alpha=args.alpha,
+            max_control_points=args.max_control_points, initial_control_points=args.initial_control_points,
+            insertions_per_iteration=args.insertions_per_iteration, tool_axis_length=args.tool_axis_length,
+            closed=closed, start_continuity=args.start_continuity, duplicates=args.duplicates)
+    except InputError as error:
+        raise InputError(f"option: {error}") from None
+
+    show = args.progress or (not args.quiet and sys.stderr.isatty())
+
+    def progress(record):
+        if show:
+            ori = "" if record.max_orientation_error is None else f", orientation {record.max_orientation_error:.4g} rad"
+            chord = "" if record.chord_error_sum is None else f", chord sum {record.chord_error_sum:.4g}"
+            print(f"pass {record.iteration}: {record.control_points} control points, max error "
+                  f"{record.max_error:.4g} mm{chord}{ori}"
+                  + (f" -> +{len(record.inserted)} node(s) ({record.reason})" if record.inserted else ""),
+                  file=sys.stderr, flush=True)
+
+    try:
+        result = fit_toolpath(cl, options, progress=progress)
+    except InputError as error:
+        raise InputError(_with_line(error, cl)) from None
+    if args.json:
+        sys.stdout.write(json.dumps(result.report.to_dict(), indent=2, allow_nan=False) + "\n")
+    if not result.ok and not args.keep_best:
+        raise ConvergenceError(f"{args.cl_file}: {result.report.message}; no toolpath written "
+                               f"(--keep-best writes the best fit)", best=result)
+    document = result.to_document(arc_eps=args.arc_eps)
+    document.to_file(args.output)
+    if not args.quiet:
+        print(f"{_summary(result.report)}; wrote {args.output}", file=sys.stderr)
+    return 0 if result.ok else 1
