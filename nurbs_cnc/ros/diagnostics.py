@@ -28,6 +28,11 @@ class Diagnostics:
         array = DiagnosticArray(status=[status])
         array.header.stamp = stamp if stamp is not None else self._node.get_clock().now().to_msg()
         self._publisher.publish(array)
-        log = {OK: self._node.get_logger().info, WARN: self._node.get_logger().warning}.get(
-            level, self._node.get_logger().error)
-        log(f"{name}: {message}")
+        # one call site per severity: rclpy refuses a call site whose severity changes
+        logger = self._node.get_logger()
+        if level == OK:
+            logger.info(f"{name}: {message}")
+        elif level == WARN:
+            logger.warning(f"{name}: {message}")
+        else:
+            logger.error(f"{name}: {message}")

@@ -18,7 +18,9 @@ LATCHED = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 
-STREAM_DEPTH = 2000
+# 20 s of a 1 kHz stream: a recorder that falls behind (it shares 2 cores with the graph) must
+# catch up from the writer's history, since a keep-last writer drops what it no longer holds.
+STREAM_DEPTH = 20000
 
 STREAM = QoSProfile(
     depth=STREAM_DEPTH,

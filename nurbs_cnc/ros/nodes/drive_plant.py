@@ -1,7 +1,8 @@
 """drive_plant: the simulated drives of a machine, the master of simulation time.
 
 Lockstep: the plant publishes ``joint_states`` (encoder positions, velocity estimates, the
-efforts held over the last sample; stamp t_k) and ``/clock`` = t_k, and advances to t_k+1 only
+efforts held over the last sample; stamp t_k) and ``/clock`` = t_k (every ``clock_every`` steps:
+the look-ahead needs no finer time), and advances to t_k+1 only
 when every axis answered step k on ``axis_effort``. Start-up handshake: a run is armed by the
 interpolator's ``run_state`` running (N samples); the plant resets to the first axis reference
 (k = 0 of ``axis_reference``), waits until every servo subscribes joint_states and publishes
@@ -44,6 +45,7 @@ PARAMS = common.run_params("machine", "quantize") + (
     Param("watchdog_timeout", 1.0, "seconds without a complete answer before an emergency stop", 0.01, 3600.0),
     Param("resend_period", 0.05, "seconds between re-sends of an unanswered joint state", 0.001, 10.0),
     Param("report_period", 1.0, "seconds between real-time diagnostics", 0.01, 3600.0),
+    Param("clock_every", 10, "publish /clock every this many steps (and at the first and last)", 1, 100000),
     common.EXECUTOR,
 )
 
@@ -93,7 +95,7 @@ class DrivePlant(Node):
                 and self.state in ("idle", "done", "estop"):
             self._arm(int(state["run"]), int(state["steps"]))
         elif what == "fault" and state.get("run") == self.run and self.state in ("armed", "running"):
-            self._estop(f"{node}: {state.get('reason', 'fault')}", node=node)
+            self._estop(f"{node}: {state.get('reason', 'fault')}", culprit=node)
 
     def _arm(self, run: int, steps: int) -> None:
         from nurbs_cnc.core.control import build_plants
@@ -139,11 +141,11 @@ class DrivePlant(Node):
     # -- lockstep -------------------------------------------------------------------------------
     def _publish_step(self) -> None:
         sample = self.plant.sample
-        t = sample.k * self.ts_ns
-        sec, nsec = divmod(t, convert.NANOSECONDS)
-        clock = self.clock_msg.clock
-        clock.sec, clock.nanosec = sec, nsec
-        self.clock_pub.publish(self.clock_msg)
+        sec, nsec = divmod(sample.k * self.ts_ns, convert.NANOSECONDS)
+        if sample.k % self.params["clock_every"] == 0:
+            clock = self.clock_msg.clock
+            clock.sec, clock.nanosec = sec, nsec
+            self.clock_pub.publish(self.clock_msg)
         self._publish_joints(sample, sec, nsec)
 
     def _publish_joints(self, sample, sec, nsec) -> None:
@@ -253,7 +255,7 @@ class DrivePlant(Node):
             culprit = missing[0] if missing else "inverse_kinematics"
             state = "is no longer in the graph" if missing else "is in the graph but stopped sending"
             self._estop(f"no axis reference for step {k} within {timeout:g} s: node {culprit!r} {state}",
-                        node=culprit, step=k)
+                        culprit=culprit, step=k)
             return
         silent = [a for a in self.axes if a not in self.efforts]
         parts = []
@@ -261,12 +263,12 @@ class DrivePlant(Node):
             node = f"servo_{a}"
             parts.append(f"axis {a!r} ({node} {'is no longer in the graph' if node not in present else 'did not answer'})")
         self._estop(f"no effort for step {k} within {timeout:g} s from " + ", ".join(parts),
-                    axes=",".join(silent), node=",".join(f"servo_{a}" for a in silent), step=k)
+                    axes=",".join(silent), culprit=",".join(f"servo_{a}" for a in silent), step=k)
 
     def _on_emergency_stop(self, request, response):
         if request.data:
             if self.state in ("armed", "running"):
-                self._estop("emergency stop requested on drive_plant/emergency_stop", node="operator")
+                self._estop("emergency stop requested on drive_plant/emergency_stop", culprit="operator")
                 response.success, response.message = True, "stopped"
             else:
                 response.success, response.message = True, f"nothing to stop (state {self.state})"

@@ -1,0 +1,153 @@
+"""The real node graph (separate processes and composed) against the offline pipeline, run to
+run determinism, and the watchdog when a servo process dies (issue 7)."""
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import psutil
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "pipeline"))
+from toolpaths import fan_document, spiral_document  # noqa: E402
+
+from nurbs_cnc.pipeline import prepare_program, run_offline  # noqa: E402
+from nurbs_cnc.pipeline.params_file import run_config_from_params  # noqa: E402
+from nurbs_cnc.ros.launch.run import RunRequest, run_graph  # noqa: E402
+
+pytestmark = pytest.mark.ros
+
+SPIRAL_PARAMS = "/**:\n  ros__parameters:\n    machine: five_axis_trt\n    branch: negative\n    a_max: 1000.0\n" \
+                "    j_max: 10000.0\n    v_max: 200.0\n    settle_time: 0.1\n"
+FAN_PARAMS = "/**:\n  ros__parameters:\n    machine: xy_table\n    v_max: 200.0\n    a_max: 4905.0\n" \
+             "    j_max: 50000.0\n    settle_time: 0.1\n    feedforward: velocity_acceleration\n"
+
+
+def read_bag(path) -> dict:
+    """Per topic: list of (stamp ns or None, message) in log order, read with rosbags."""
+    from rosbags.highlevel import AnyReader
+
+    out: dict[str, list] = {}
+    with AnyReader([Path(path)]) as reader:
+        for connection, _, raw in reader.messages():
+            msg = reader.deserialize(raw, connection.msgtype)
+            out.setdefault(connection.topic, []).append(msg)
+    return out
+
+
+def _ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def _by_step(messages, ts_ns):
+    """{k: message} (the last one per stamp: a re-sent state repeats its step)."""
+    return {_ns(m.header.stamp) // ts_ns: m for m in messages}
+
+
+def recorded_arrays(bag: dict, ts_ns: int, axes: int) -> dict:
+    from nurbs_cnc.core.kinematics.quaternion import axis_from_quaternion
+
+    joints = _by_step(bag["/cnc/joint_states"], ts_ns)
+    n = max(joints)                                        # N: the state after the last step
+    ks = range(n)
+    points = {}
+    for traj in bag["/cnc/axis_reference"]:
+        k0 = _ns(traj.header.stamp) // ts_ns
+        for i, p in enumerate(traj.points):
+            points[k0 + i] = p
+    refs = _by_step(bag["/cnc/tool_reference"], ts_ns)
+    tools = _by_step(bag["/cnc/tool_state"], ts_ns)
+
+    def pose(m):
+        o = m.pose.orientation
+        return [m.pose.position.x, m.pose.position.y, m.pose.position.z], axis_from_quaternion(o.x, o.y, o.z, o.w)
+
+    return {
+        "measured": np.array([joints[k].position for k in ks]),
+        "measured_velocity": np.array([joints[k].velocity for k in ks]),
+        "effort": np.array([joints[k + 1].effort for k in ks]),
+        "axis_reference": np.array([points[k].positions for k in ks]),
+        "axis_reference_velocity": np.array([points[k].velocities for k in ks]),
+        "axis_reference_acceleration": np.array([points[k].accelerations for k in ks]),
+        "tool_reference": np.array([pose(refs[k])[0] for k in ks]),
+        "tool_reference_axis": np.array([pose(refs[k])[1] for k in ks]),
+        "tool_position": np.array([pose(tools[k])[0] for k in ks]),
+        "tool_axis": np.array([pose(tools[k])[1] for k in ks]),
+        "effort_answers": len({(_ns(m.header.stamp), m.name[0]) for m in bag["/cnc/axis_effort"]}),
+        "steps": n,
+    }
+
+
+def _offline(document, params_file):
+    config = run_config_from_params(params_file)
+    return run_offline(prepare_program(document, config), config)
+
+
+def _compare(recorded: dict, offline, tol: float = 1e-9) -> None:
+    assert recorded["steps"] == offline.series["time"].size
+    for name in ("measured", "measured_velocity", "effort", "axis_reference", "axis_reference_velocity",
+                 "axis_reference_acceleration", "tool_reference", "tool_reference_axis", "tool_position",
+                 "tool_axis"):
+        diff = np.max(np.abs(recorded[name] - offline.series[name]))
+        assert diff <= tol, f"{name}: graph and offline differ by {diff}"
+
+
+def _no_process_left(outcome) -> None:
+    assert all(code is not None for code in outcome.exit_codes.values()), outcome.exit_codes
+    me = psutil.Process()
+    left = [p for p in me.children(recursive=True) if "nurbs_cnc" in " ".join(p.cmdline())]
+    assert not left, [p.cmdline() for p in left]
+
+
+def _run(tmp_path, name, document, params, **options):
+    program = tmp_path / f"{name}.json"
+    document.to_file(program)
+    params_file = tmp_path / f"{name}.yaml"
+    params_file.write_text(params)
+    bag = tmp_path / f"{name}-bag"
+    outcome = run_graph(RunRequest(program=str(program), params_file=str(params_file), bag=str(bag),
+                                   log_dir=str(tmp_path / f"{name}-logs"), **options))
+    return outcome, bag, params_file
+
+
+def test_spiral_graph_reproduces_the_offline_run(tmp_path):
+    document = spiral_document(turns=1.0, points=41)
+    outcome, bag, params_file = _run(tmp_path, "spiral", document, SPIRAL_PARAMS)
+    assert outcome.status == "done", outcome.summary()
+    _no_process_left(outcome)
+    recorded = recorded_arrays(read_bag(bag), 1_000_000, 5)
+    assert recorded["effort_answers"] == 5 * recorded["steps"]           # the recorder lost nothing
+    _compare(recorded, _offline(document, params_file))
+
+
+def test_fan_graph_composed_and_separate_record_identical_data(tmp_path):
+    document = fan_document()
+    separate, bag_a, params_file = _run(tmp_path, "fan-a", document, FAN_PARAMS)
+    composed, bag_b, _ = _run(tmp_path, "fan-b", document, FAN_PARAMS, single_process=True)
+    assert separate.status == composed.status == "done", (separate.summary(), composed.summary())
+    _no_process_left(composed)
+    a = recorded_arrays(read_bag(bag_a), 1_000_000, 2)
+    b = recorded_arrays(read_bag(bag_b), 1_000_000, 2)
+    for name, value in a.items():
+        assert np.array_equal(value, b[name]), name
+    _compare(a, _offline(document, params_file))
+
+
+def test_killing_a_servo_stops_the_run_and_names_it(tmp_path):
+    def kill_servo_y(group):
+        time.sleep(0.3)
+        servo = next(p for p in group.processes if p.name == "servo_y")
+        os.kill(servo.pid, signal.SIGKILL)
+
+    outcome, bag, _ = _run(tmp_path, "killed", fan_document(), FAN_PARAMS, on_running=kill_servo_y,
+                           watchdog_timeout=1.0)
+    assert outcome.status == "estop", outcome.summary()
+    assert "servo_y" in outcome.reason and "axis 'y'" in outcome.reason
+    assert any("servo_y" in line and "emergency stop" in line for line in outcome.diagnostics)
+    _no_process_left(outcome)
+    states = [m.data for m in read_bag(bag)["/cnc/run_state"]]
+    assert any('"estop"' in s and "servo_y" in s for s in states)     # the bag is closed and readable
