@@ -35,6 +35,8 @@ DOCUMENT_FORMAT = "nurbs_cnc.feed_correction"
 DOCUMENT_VERSION = 1
 # A displacement this far (relative to S) outside [s_0, S] is rounding and is clipped.
 DOMAIN_SLACK = 1e-9
+# Sorted inputs with at least this many points per segment are evaluated slice by slice.
+SLICE_MIN_PER_SEGMENT = 64
 
 
 def _readonly(a) -> np.ndarray:
@@ -187,19 +189,40 @@ class FeedCorrectionPolynomial:
         return self.evaluate(s, nu)[nu]
 
     def _values(self, s: np.ndarray) -> np.ndarray:
-        # Horner over arrays with the coefficients gathered per point (Eq. 4.21).
-        j = np.searchsorted(self._inner, s, side="left")
-        sigma = s - self._lo[j]
-        sigma *= self._inv[j]
-        c = self._columns
-        u = c[0][j]
-        for k in range(1, N_COEFFICIENTS):
-            u *= sigma
-            u += c[k][j]
+        # Horner over arrays (Eq. 4.21). A long sorted profile is cut into one slice per segment and
+        # evaluated with that segment's coefficients as scalars; anything else gathers the
+        # coefficients per point. Both do the stepper's operations in the stepper's order.
+        if s.size >= SLICE_MIN_PER_SEGMENT * self.n_segments and not np.any(s[1:] < s[:-1]):
+            u = self._values_sorted(s)
+        else:
+            j = np.searchsorted(self._inner, s, side="left")
+            sigma = s - self._lo[j]
+            sigma *= self._inv[j]
+            c = self._columns
+            u = c[0][j]
+            for k in range(1, N_COEFFICIENTS):
+                u *= sigma
+                u += c[k][j]
         u0, um = self._u[0], self._u[-1]
         np.clip(u, u0, um, out=u)
         u[s <= self._s[0]] = u0
         u[s >= self._s[-1]] = um
+        return u
+
+    def _values_sorted(self, s: np.ndarray) -> np.ndarray:
+        u = np.empty_like(s)
+        cuts = np.concatenate(([0], np.searchsorted(s, self._inner, side="right"), [s.size]))
+        for j in np.flatnonzero(np.diff(cuts)):
+            a, b = cuts[j], cuts[j + 1]
+            sigma = s[a:b] - float(self._lo[j])
+            sigma *= float(self._inv[j])
+            theta = self._theta[j].tolist()
+            out = u[a:b]
+            np.multiply(sigma, theta[0], out=out)
+            for k in range(1, N_COEFFICIENTS - 1):
+                out += theta[k]
+                out *= sigma
+            out += theta[-1]
         return u
 
     def evaluate(self, s, order: int = 2) -> np.ndarray:

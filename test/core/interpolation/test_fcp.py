@@ -27,6 +27,14 @@ def test_vectorized_and_per_step_agree_bit_for_bit(fcp):
         assert np.array_equal(per_step, fcp(s))
 
 
+def test_sorted_slices_and_gathered_coefficients_agree(fcp):
+    s = np.sort(np.random.default_rng(8).uniform(0, fcp.length, 64 * fcp.n_segments + 10))
+    order = np.random.default_rng(9).permutation(s.size)
+    gathered = np.empty_like(s)
+    gathered[order] = fcp(s[order])                          # unsorted: the per-point gather path
+    assert np.array_equal(fcp(s), gathered)                  # sorted and long: the slice path
+
+
 def test_segment_lookup_by_end_points(fcp):
     # Eq. 4.21: s belongs to the first segment whose end is >= s; a break to the segment it ends.
     breaks = fcp.s_breaks
