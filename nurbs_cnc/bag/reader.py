@@ -73,11 +73,12 @@ class BagReader:
 
     # -- topics and metadata --------------------------------------------------------------
     def _read_metadata(self) -> BagMetadata:
-        if self.complete and (self.bag_dir / METADATA_FILE).is_file() \
-                and self.mcap_path.name in read_metadata(self.bag_dir).relative_file_paths:
-            return read_metadata(self.bag_dir)
         if not self.complete:
             return metadata_from_scan(self._scan)
+        if (self.bag_dir / METADATA_FILE).is_file():
+            metadata = read_metadata(self.bag_dir)
+            if self.mcap_path.name in metadata.relative_file_paths:
+                return metadata
         return self._metadata_from_summary()
 
     def _metadata_from_summary(self) -> BagMetadata:
@@ -131,6 +132,9 @@ class BagReader:
             if unknown:
                 raise InputError(f"{self.bag_dir}: no topic {sorted(unknown)} in the bag; "
                                  f"topics: {sorted(self.topics)}")
+        return self._messages(wanted, start_ns, end_ns)
+
+    def _messages(self, wanted, start_ns, end_ns) -> Iterator[BagMessage]:
         if self.complete:
             yield from self._indexed_messages(wanted, start_ns, end_ns)
             return

@@ -28,6 +28,7 @@ from typing import Sequence
 
 from nurbs_cnc.bag.qos import (DURABILITY, HISTORY, INFINITE_NS, LIVELINESS, RELIABILITY,
                                QosProfile, adapt_offer_to_recorded)
+from nurbs_cnc.bag.reader import BagReader
 from nurbs_cnc.bag.schema import split_type_name
 from nurbs_cnc.core.errors import InputError
 
@@ -150,8 +151,6 @@ class BagPlayer:
     """Publishes one bag on ``node``: publishers per topic, the schedule, pause state."""
 
     def __init__(self, node, options: PlayOptions):
-        from nurbs_cnc.bag.reader import BagReader
-
         self.node = node
         self.options = options
         self.reader = BagReader(options.bag)

@@ -174,7 +174,7 @@ def test_reader_returns_what_was_written(tmp_path, cdr):
         window = list(reader.messages(start_ns=T0 + 1_000_000, end_ns=T0 + 3_000_000))
         assert len(window) == 4
         with pytest.raises(InputError, match="no topic.*'/nope'"):
-            list(reader.messages(topics=["/nope"]))
+            reader.messages(topics=["/nope"])  # at the call, not at the first iteration
         assert reader.topics["/cnc/tool_state"].offered_qos_profiles == (STREAM, STREAM)
 
 

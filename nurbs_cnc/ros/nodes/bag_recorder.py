@@ -46,6 +46,7 @@ from nurbs_cnc.bag.metadata import BagMetadata
 from nurbs_cnc.bag.qos import adapt_request_to_offers
 from nurbs_cnc.bag.writer import DEFAULT_CHUNK_SIZE, BagWriter, TopicInfo, WriterOptions
 from nurbs_cnc.core.errors import InputError, NurbsCncError
+from nurbs_cnc.ros.bag_player import message_class, qos_from_rclpy, qos_to_rclpy
 
 NODE_NAME = "bag_recorder"
 
@@ -146,8 +147,6 @@ class BagRecorder:
 
     def discover(self) -> list[str]:
         """Subscribe to selected topics that appeared since the last call; returns them."""
-        from nurbs_cnc.ros.bag_player import message_class, qos_from_rclpy, qos_to_rclpy
-
         added = []
         for name, types in self.node.get_topic_names_and_types():
             if name in self._skipped or self.writer.has_topic(name) or not self._wanted(name):
