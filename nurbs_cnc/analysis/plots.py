@@ -62,6 +62,16 @@ def _nice(x: float) -> float:
     return float(next(m for m in (5, 2, 1) if m <= mantissa) * 10**exponent)
 
 
+def _normal_error(ref: np.ndarray, act: np.ndarray) -> np.ndarray:
+    """actual - reference without its component along the reference tangent (N, 3): what moves
+    the tool off the path; the lag along it is left out. Where the reference rests, all of it."""
+    tangent = np.gradient(ref, axis=0)
+    norm = np.linalg.norm(tangent, axis=1, keepdims=True)
+    unit = np.divide(tangent, norm, out=np.zeros_like(tangent), where=norm > 1e-12 * max(float(norm.max()), 1e-300))
+    error = act - ref
+    return error - np.einsum("ij,ij->i", error, unit)[:, None] * unit
+
+
 def plot_path(data: RunData, metrics: RunMetrics, path: Path) -> Path:
     ref, act = data.tool_reference, data.tool_position
     fig = _figure(11, 5)
@@ -71,14 +81,13 @@ def plot_path(data: RunData, metrics: RunMetrics, path: Path) -> Path:
     left.plot(act[:, 0], act[:, 1], lw=0.9, ls="--", color="C0", label="actual")
     left.set(title=f"tool path ({title})", xlabel="x [mm]", ylabel="y [mm]", aspect="equal")
     left.legend(loc="best")
-    error = act - ref
+    error = _normal_error(ref, act)
     size = float(np.max(np.ptp(ref[:, :2], axis=0))) or 1.0
     peak = float(np.max(np.linalg.norm(error, axis=1)))
-    gain = _nice(0.05 * size / peak) if peak > 0 else 1.0
-    gain = max(gain, 1.0)
+    gain = max(_nice(0.05 * size / peak), 1.0) if peak > 0 else 1.0
     magnified = ref + gain * error
     right.plot(ref[:, 0], ref[:, 1], lw=1.4, color="0.35", label="reference")
-    right.plot(magnified[:, 0], magnified[:, 1], lw=0.9, color="C3", label=f"actual, error x {gain:g}")
+    right.plot(magnified[:, 0], magnified[:, 1], lw=0.9, color="C3", label=f"actual, error normal to the path x {gain:g}")
     k = int(np.argmax(contour_distance(data)))
     right.plot(magnified[k, 0], magnified[k, 1], "kx", ms=8,
                label=f"max contour error {metrics.base['contour_error_mm_max'] * 1e3:.4g} um")
