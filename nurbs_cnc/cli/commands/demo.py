@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from nurbs_cnc.cli.commands.run import add_graph_arguments, parameters, report
 
-DEMO_PROGRAM = "spiral"
+DEMO_PROGRAM = "spiral_toolpath"
 DEMO_PARAMS = "spiral_5axis.yaml"
 
 
