@@ -170,7 +170,8 @@ class FeedCorrectionPolynomial:
             where = f"s[{i}]" if x.ndim else "s"
             if math.isnan(flat[i]):
                 raise InputError(f"{where} is NaN")
-            raise DomainError(f"{where} = {float(flat[i])!r} mm is outside the feed correction range [{lo!r}, {hi!r}] mm")
+            raise DomainError(f"{where} = {float(flat[i])!r} mm is outside the feed correction range "
+                              f"[{lo!r}, {hi!r}] mm")
         return x
 
     def segment_index(self, s) -> np.ndarray:

@@ -36,8 +36,8 @@ import scipy.linalg
 from nurbs_cnc.core.errors import ConvergenceError, InputError
 from nurbs_cnc.core.interpolation.fcp import N_COEFFICIENTS, ORDER, FeedCorrectionPolynomial
 
-__all__ = ["MIN_SEGMENT_POINTS", "attach_feed_correction", "boundary_slopes", "constraint_matrix", "fit_feed_correction",
-           "fit_segment", "is_monotone"]
+__all__ = ["MIN_SEGMENT_POINTS", "attach_feed_correction", "boundary_slopes", "constraint_matrix",
+           "fit_feed_correction", "fit_segment", "is_monotone"]
 
 # A run is halved only while both halves keep at least as many table points as the polynomial
 # has coefficients; below that the thesis' diagnosis applies (eps_S too loose or eps_MSE too tight).
@@ -189,8 +189,8 @@ def fit_feed_correction(curve, arc_table, eps_mse: float = 1e-12) -> FeedCorrect
                          f"{float(s[i - 1])!r} mm (a zero-length piece of the curve)")
     u0, um = curve.domain
     if abs(u[0] - u0) > 1e-12 * max(1.0, abs(u0)) or abs(u[-1] - um) > 1e-12 * max(1.0, abs(um)):
-        raise InputError(f"the (u, s) table runs over u = [{float(u[0])!r}, {float(u[-1])!r}], not over the curve domain "
-                         f"[{u0!r}, {um!r}]: it belongs to another curve")
+        raise InputError(f"the (u, s) table runs over u = [{float(u[0])!r}, {float(u[-1])!r}], not over the "
+                         f"curve domain [{u0!r}, {um!r}]: it belongs to another curve")
     u_s, u_ss = boundary_slopes(curve, u)
 
     breaks, thetas, mses = [0], [], []

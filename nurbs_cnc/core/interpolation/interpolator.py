@@ -167,8 +167,8 @@ class Interpolator:
         u_tab = np.asarray(arc_table.u)
         if abs(u_tab[0] - self.domain[0]) > 1e-12 * max(1.0, abs(self.domain[0])) or \
                 abs(u_tab[-1] - self.domain[1]) > 1e-12 * max(1.0, abs(self.domain[1])):
-            raise InputError(f"the arc-length table covers u = [{float(u_tab[0])!r}, {float(u_tab[-1])!r}], not the curve "
-                             f"domain {self.domain!r}: it belongs to another curve")
+            raise InputError(f"the arc-length table covers u = [{float(u_tab[0])!r}, {float(u_tab[-1])!r}], not "
+                             f"the curve domain {self.domain!r}: it belongs to another curve")
         if taylor_order not in (1, 2):
             raise InputError(f"taylor_order must be 1 or 2, got {taylor_order!r}")
         self.taylor_order = taylor_order
@@ -182,8 +182,9 @@ class Interpolator:
             if not isinstance(fcp, FeedCorrectionPolynomial):
                 raise InputError(f"fcp must be a FeedCorrectionPolynomial, got {type(fcp).__name__}")
             if abs(fcp.length - self.length) > 1e-9 * self.length or fcp.s_breaks[0] != 0.0:
-                raise InputError(f"the feed correction polynomial covers s = [{float(fcp.s_breaks[0])!r}, {fcp.length!r}] mm "
-                                 f"but the path runs over [0, {self.length!r}] mm: it was fitted to another table")
+                raise InputError(f"the feed correction polynomial covers s = [{float(fcp.s_breaks[0])!r}, "
+                                 f"{fcp.length!r}] mm but the path runs over [0, {self.length!r}] mm: it was "
+                                 f"fitted to another table")
             if any(abs(a - b) > 1e-12 * max(1.0, abs(b)) for a, b in zip(fcp.domain, self.domain)):
                 raise InputError(f"the feed correction polynomial maps onto u = {fcp.domain!r}, not the curve "
                                  f"domain {self.domain!r}")
@@ -265,7 +266,7 @@ class Interpolator:
             extra = {"end_gap": stepper.end_gap, "clamped_steps": stepper.clamped_steps,
                      "fallbacks": stepper.fallbacks}
             if self.method == "taylor-knots":
-                extra["details"] = {"knot_crossings": stepper.crossings}
+                extra["details"] = {"knot_crossings": stepper.crossings, "span_solves": stepper.solves}
         return u, time.perf_counter() - started, extra
 
     def interpolate(self, s=None, *, feed=None, Ts: float | None = None, pose: bool = True) -> InterpolationResult:
