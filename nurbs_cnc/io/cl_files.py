@@ -97,7 +97,7 @@ class CLData:
         bad = np.argwhere(~np.isfinite(P))
         if bad.size:
             k, j = bad[0]
-            raise InputError(f"{where}: {at(k)}: coordinate {'xyz'[j]} = {P[k, j]!r} is not finite")
+            raise InputError(f"{where}: {at(k)}: coordinate {'xyz'[j]} = {float(P[k, j])!r} is not finite")
         O = None
         if self.tool_axes is not None:
             try:
@@ -109,7 +109,7 @@ class CLData:
             bad = np.argwhere(~np.isfinite(O))
             if bad.size:
                 k, j = bad[0]
-                raise InputError(f"{where}: {at(k)}: tool axis component {'ijk'[j]} = {O[k, j]!r} is not finite")
+                raise InputError(f"{where}: {at(k)}: tool axis component {'ijk'[j]} = {float(O[k, j])!r} is not finite")
             zero = np.flatnonzero(np.linalg.norm(O, axis=1) <= 1e-12)
             if zero.size:
                 raise InputError(f"{where}: {at(zero[0])}: tool axis {O[zero[0]].tolist()} is zero")

@@ -170,7 +170,7 @@ def _check_array(values, name: str, width: tuple[int, ...]) -> np.ndarray:
     bad = np.argwhere(~np.isfinite(a))
     if bad.size:
         k, j = bad[0]
-        raise InputError(f"{name}: point {k} coordinate {'xyz'[j] if j < 3 else j} = {a[k, j]!r} is not finite")
+        raise InputError(f"{name}: point {k} coordinate {'xyz'[j] if j < 3 else j} = {float(a[k, j])!r} is not finite")
     return a
 
 
@@ -255,6 +255,14 @@ def prepare_problem(cl, options: FitOptions) -> FitProblem:
         constraints.append(replace(c, index=int(index_map[c.index])))
     constraints = validate_constraints(constraints, n_points, q.shape[1], start_order=start_order,
                                        end_order=end_order)
+    # The constraints need free control points: d (n + 1 - n_fixed) unknowns must exceed their rows.
+    rows = sum(q.shape[1] - 1 if isinstance(c, TangentConstraint) else q.shape[1] for c in constraints)
+    if rows:
+        needed = n_fixed + -(-rows // q.shape[1]) + 1
+        if needed > min(cap, n_points):
+            raise InputError(f"the {len(constraints)} constraint(s) need at least {needed} control points; "
+                             f"the cap is {min(cap, n_points)}")
+        initial = max(initial, needed)
     return FitProblem(
         q=q, orientation=O, closed=closed, degree=p,
         weights=ObjectiveWeights(gamma=float(options.gamma), beta=float(options.beta), alpha=float(options.alpha)),

@@ -209,12 +209,24 @@ def _chord_errors(problem: FitProblem, lower: NurbsCurve, u: np.ndarray) -> np.n
     return chord_errors(lower, problem.q, u, eps)
 
 
+def _pin_constrained(problem: FitProblem, lower: NurbsCurve, u_old: np.ndarray, u: np.ndarray):
+    """Constrained points keep the parameter their constraint was imposed at (the others stay ordered)."""
+    u = u.copy()
+    for k in sorted({c.index for c in problem.constraints}):
+        u[k] = u_old[k]
+        u[:k] = np.minimum(u[:k], u_old[k])
+        u[k + 1:] = np.maximum(u[k + 1:], u_old[k])
+    return u, np.linalg.norm(lower(u) - problem.q, axis=1)
+
+
 def _evaluate(problem: FitProblem, knots, u, ends) -> _Pass:
     p = problem.degree
     P = fit_lower_spline(problem.q, u, knots, p, problem.weights, ends, problem.constraints)
     lower = NurbsCurve(P, knots, p)
     u_old = u
     u, e = project_parameters(lower, problem.q, u)
+    if problem.constraints:
+        u, e = _pin_constrained(problem, lower, u_old, u)
     # Without a chord tolerance the chord errors only go into the report: computed once, at the end.
     Q = _chord_errors(problem, lower, u) if problem.tol_chord is not None else None
     upper = theta = None

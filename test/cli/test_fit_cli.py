@@ -1,0 +1,94 @@
+"""``nurbs-cnc fit``: CL file in, toolpath document out; bad input leaves no file."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from nurbs_cnc.cli.main import main
+from nurbs_cnc.io.cl_files import CLData, format_apt
+from nurbs_cnc.io.toolpath_document import ToolpathDocument
+
+
+@pytest.fixture
+def toolpath1_csv(tmp_path):
+    path = tmp_path / "tp1.csv"
+    assert main(["example", "toolpath1", "-o", str(path)]) == 0
+    return path
+
+
+def test_fit_writes_a_document_info_reads(tmp_path, toolpath1_csv, capsys):
+    out = tmp_path / "tp1.json"
+    assert main(["fit", str(toolpath1_csv), "-o", str(out), "--json"]) == 0
+    captured = capsys.readouterr()
+    report = json.loads(captured.out)
+    assert report["status"] == "converged" and report["initial_control_points"] == 16
+    assert "wrote" in captured.err and "converged" in captured.err
+    doc = ToolpathDocument.from_file(out)
+    assert doc.fit_report["control_points"] == doc.spline().tool_tip.n_control_points
+    assert doc.arc_length.eps == 1e-12 and doc.tool_axis_length == 10.0
+    assert doc.fit_report["max_error"] <= 0.02 and doc.fit_report["max_orientation_error"] <= 1e-3
+    assert main(["info", str(out)]) == 0
+    assert "status=converged" in capsys.readouterr().out
+
+
+def test_progress_lines(tmp_path, toolpath1_csv, capsys):
+    assert main(["fit", str(toolpath1_csv), "-o", str(tmp_path / "a.json"), "--progress"]) == 0
+    err = capsys.readouterr().err
+    assert "pass 0: 16 control points" in err and "-> +1 node(s)" in err
+
+
+def test_apt_and_gcode_inputs(tmp_path):
+    t = np.linspace(0, np.pi, 60)
+    P = np.column_stack([40 * np.cos(t), 40 * np.sin(t), 3 * t])
+    apt = tmp_path / "arc.apt"
+    apt.write_text(format_apt(CLData(positions=P)))
+    assert main(["fit", str(apt), "-o", str(tmp_path / "a.json"), "--tol-chord", "none", "--quiet"]) == 0
+    gcode = tmp_path / "arc.nc"
+    gcode.write_text("G21 G90\n" + "\n".join(f"G01 X{x!r} Y{y!r} Z{z!r} I0 J0 K1" for x, y, z in P.tolist()) + "\nM30\n")
+    out = tmp_path / "g.json"
+    assert main(["fit", str(gcode), "-o", str(out), "--tol-chord", "none", "--quiet", "--degree", "5"]) == 0
+    doc = ToolpathDocument.from_file(out)
+    assert doc.degree == 5 and doc.tool_axis_top is not None
+
+
+@pytest.mark.parametrize("content,extra,message", [
+    ("x,y,z\n0,0,0\n1,0,0\n1,0,0\n2,1,0\n3,1,0\n4,2,0\n", [], "bad.csv:4: point 2 repeats point 1"),
+    ("1 2 3\n4 5 6\n", [], "2 points are fewer than degree \\+ 1 = 4"),
+    ("1 2 3\n4 nan 6\n", [], "bad.csv:2: 'nan' is not a finite number"),
+    ("1 2 3 0 0 1\n4 5 6 0 0 0\n", [], "tool axis \\[0.0, 0.0, 0.0\\] is zero"),
+    ("1 2 3\n4 5 6\n7 8 9\n1 1 1\n", ["--tol-position", "0"], "option: tol_position = 0.0 must be > 0"),
+    ("1 2 3\n4 5 6\n7 8 9\n1 1 1\n", ["--tol-orientation", "-1"], "option: tol_orientation = -1.0 must be > 0"),
+])
+def test_bad_input_is_one_line_exit_2_and_no_file(tmp_path, capsys, content, extra, message):
+    src = tmp_path / "bad.csv"
+    src.write_text(content)
+    out = tmp_path / "out.json"
+    assert main(["fit", str(src), "-o", str(out)] + extra) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("nurbs-cnc fit: error:") and "\n" not in err
+    assert __import__("re").search(message, err), err
+    assert not out.exists() and list(tmp_path.iterdir()) == [src]
+
+
+def test_unknown_format_and_missing_file(tmp_path, capsys):
+    src = tmp_path / "part.xyz1"
+    src.write_text("hello\n")
+    assert main(["fit", str(src), "-o", str(tmp_path / "o.json")]) == 2
+    assert "unknown CL format" in capsys.readouterr().err
+    assert main(["fit", str(tmp_path / "none.csv"), "-o", str(tmp_path / "o.json")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+
+
+def test_cap_fails_without_output_unless_keep_best(tmp_path, toolpath1_csv, capsys):
+    out = tmp_path / "tp1.json"
+    out.write_text("previous")
+    args = ["fit", str(toolpath1_csv), "-o", str(out), "--tol-position", "1e-5", "--max-control-points", "18"]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "cap of 18 control points" in err and "--keep-best" in err
+    assert out.read_text() == "previous"  # the old file is untouched
+    assert main(args + ["--keep-best", "--quiet"]) == 1
+    doc = ToolpathDocument.from_file(out)
+    assert doc.fit_report["status"] == "max_control_points" and doc.fit_report["control_points"] <= 18
