@@ -109,6 +109,15 @@ def main() -> None:
     verdict = "meets" if dense.size / t_fcp >= TARGET_RATE else "MISSES"
     print(f"  fcp vectorized: {verdict} the {TARGET_RATE:.0e} samples/s target")
 
+    from nurbs_cnc.core.interpolation import attach_feed_correction
+    from nurbs_cnc.examples import spiral_toolpath
+
+    five_axis = Interpolator.from_document(attach_feed_correction(spiral_toolpath.document(), 1e-12), "fcp")
+    stepper = five_axis.stepper()
+    grid = np.linspace(0.0, five_axis.length, 2000).tolist()
+    tick = best_of(lambda: [five_axis.pose(stepper.step(x)) for x in grid], 3) / len(grid)
+    print(f"\nnode tick on the 5-axis spiral (fcp step + tool tip + tool axis, scalar): {1e6 * tick:.1f} us")
+
     started = time.perf_counter()
     arc_length_inverse(curve, table, s)
     print(f"\nexact arc-length inverse (offline reference) of {s.size} samples: {time.perf_counter() - started:.3f} s")

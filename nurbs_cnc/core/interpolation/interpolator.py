@@ -311,4 +311,10 @@ class Interpolator:
         position = self.curve(u)
         if not self.toolpath.has_orientation:
             return position, None
-        return position, self.toolpath.orientation(u, 0)[0]
+        # O = TA / |TA| with TA = C_up - C (Eq. 3.30); the tip is already evaluated.
+        axis = self.toolpath.tool_axis_top(u) - position
+        norm = np.linalg.norm(axis, axis=-1, keepdims=True)
+        if not np.all(norm > 0.0):
+            k = int(np.argmin(norm.reshape(-1)))
+            raise DomainError(f"the tool axis is degenerate at sample {k}: tool tip and tool_axis_top coincide")
+        return position, axis / norm
