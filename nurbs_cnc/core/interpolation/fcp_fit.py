@@ -153,7 +153,8 @@ def fit_feed_correction(curve, arc_table, eps_mse: float = 1e-12) -> FeedCorrect
     arc_table : ArcLengthTable
         The (u_i, s_i) table of the adaptive quadrature (Sec. 3.5): ``u``, ``s`` (mm).
     eps_mse : float
-        Mean square tolerance of Eq. 4.17 in [u]^2 (> 0). Tighter means more segments.
+        Mean square tolerance of Eq. 4.17 in [u]^2 (> 0). Tighter means more segments. It is in
+        the curve parameter's units: for a domain other than [0, 1] scale it by (u_m - u_0)^2.
 
     Returns
     -------
