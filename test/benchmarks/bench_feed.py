@@ -28,7 +28,8 @@ from scipy.interpolate import make_lsq_spline
 
 from nurbs_cnc.core.errors import NurbsCncError
 from nurbs_cnc.core.feed import ConstraintCurve, FeedLimits, FeedScheduler
-from nurbs_cnc.core.feed.schedule import ArcLengthInverse, schedule_toolpath, toolpath_constraint_curve
+from nurbs_cnc.core.feed.schedule import schedule_toolpath, toolpath_constraint_curve
+from nurbs_cnc.core.geometry import arc_length_inverse
 from nurbs_cnc.core.geometry import DoubleSpline, NurbsCurve, arc_length
 from nurbs_cnc.core.kinematics import kinematics_for
 from nurbs_cnc.core.machine import load_machine
@@ -78,7 +79,7 @@ CASES = {
 
 def axis_samples(document, machine, s):
     spline = document.spline()
-    u = ArcLengthInverse(spline.tool_tip, document.arc_length)(s)
+    u = arc_length_inverse(spline.tool_tip, document.arc_length, s)
     C = spline.position(u)
     if C.shape[1] == 2:
         C = np.column_stack([C, np.zeros(len(u))])

@@ -12,18 +12,18 @@ DoubleSpline.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
 
 import numpy as np
-from scipy.interpolate import CubicHermiteSpline
 
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.core.feed.constraints import (
     AxisLimits, ConstraintCurve, FeedLimits, PointLimits, check_tangential_limits, curve_from_points, point_limits,
 )
 from nurbs_cnc.core.feed.planner import FeedScheduler, ScheduleResult
-from nurbs_cnc.core.geometry import ArcLengthTable, DoubleSpline, arc_length, parametric_speed
+from nurbs_cnc.core.geometry import ArcLengthTable, DoubleSpline, arc_length, arc_length_inverse
 from nurbs_cnc.core.kinematics import kinematics_for, to_arc_length
 
 DEFAULT_STEP = 0.1           # s-grid spacing [mm]
@@ -32,7 +32,6 @@ MAX_POINTS = 400_001
 REFINE_RATIO = 1.02          # a cell whose limits differ by more than this is halved ...
 MIN_STEP = 1e-4              # ... down to this length [mm]
 REFINE_PASSES = 12
-_GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 
 
 def _spline_and_table(toolpath, arc_eps: float) -> tuple[DoubleSpline, ArcLengthTable]:
@@ -45,42 +44,6 @@ def _spline_and_table(toolpath, arc_eps: float) -> tuple[DoubleSpline, ArcLength
     if table is None:
         table = arc_length(spline.tool_tip, arc_eps)
     return spline, table
-
-
-class ArcLengthInverse:
-    """u(s) of a curve from its arc-length table, vectorized.
-
-    Cubic Hermite interpolation of the table (slopes du/ds = 1 / |C'(u)|) gives a start; Newton
-    steps on s(u) = s_i + int_{u_i}^{u} |C'| du (8-point Gauss-Legendre inside the table interval,
-    which lies within one knot span) polish it to rounding.
-    """
-
-    def __init__(self, curve, table: ArcLengthTable):
-        u = np.asarray(table.u, dtype=float)
-        s = np.asarray(table.s, dtype=float)
-        keep = np.concatenate([[True], np.diff(s) > 0])
-        self.curve = curve
-        self.u, self.s = u[keep], s[keep]
-        slopes = 1.0 / parametric_speed(curve, self.u)
-        self._guess = CubicHermiteSpline(self.s, self.u, slopes)
-        self.length = float(self.s[-1])
-
-    def __call__(self, s, iterations: int = 3) -> np.ndarray:
-        s = np.asarray(s, dtype=float)
-        if np.any(~np.isfinite(s)) or np.any(s < 0) or np.any(s > self.length * (1 + 1e-12)):
-            raise InputError(f"displacements must lie in [0, {self.length!r}] mm")
-        target = np.minimum(s, self.length)
-        u = np.clip(self._guess(target), self.u[0], self.u[-1])
-        i = np.clip(np.searchsorted(self.s, target, side="right") - 1, 0, self.u.size - 2)
-        lo, hi = self.u[i], self.u[i + 1]
-        for _ in range(iterations):
-            u = np.clip(u, lo, hi)
-            half = 0.5 * (u - lo)
-            nodes = lo[:, None] + half[:, None] * (1.0 + _GL_X[None, :])
-            speed = parametric_speed(self.curve, nodes.ravel()).reshape(nodes.shape)
-            value = self.s[i] + half * (speed @ _GL_W)
-            u = u - (value - target) / parametric_speed(self.curve, u)
-        return np.clip(u, self.u[0], self.u[-1])
 
 
 def _grid(S: float, step: float | None, points: int | None) -> np.ndarray:
@@ -109,7 +72,7 @@ def _merge(s: np.ndarray, extra: np.ndarray, S: float, gap: float) -> np.ndarray
 class _AxisDerivatives:
     """Q_s, Q_ss, Q_sss and the curvature at displacements s of a toolpath on a machine."""
 
-    def __init__(self, spline: DoubleSpline, inverse: ArcLengthInverse, machine, branch: str):
+    def __init__(self, spline: DoubleSpline, inverse, machine, branch: str):
         self.spline, self.inverse, self.branch = spline, inverse, branch
         self.kin = kinematics_for(machine)
 
@@ -145,12 +108,13 @@ def toolpath_constraint_curve(toolpath, machine, limits: FeedLimits, *, step: fl
     """
     check_tangential_limits(AxisLimits.from_machine(machine), limits)
     spline, table = _spline_and_table(toolpath, arc_eps)
-    inverse = ArcLengthInverse(spline.tool_tip, table)
-    S = inverse.length
+    inverse = functools.partial(arc_length_inverse, spline.tool_tip, table)
+    table_s = np.asarray(table.s, dtype=float)
+    S = float(table_s[-1])
     axes = AxisLimits.from_machine(machine)
     derivatives = _AxisDerivatives(spline, inverse, machine, branch)
     gap = min_step / 4.0
-    s = _merge(_grid(S, step, points), np.concatenate([inverse.s, np.asarray(table.span_s, dtype=float)]), S, gap)
+    s = _merge(_grid(S, step, points), np.concatenate([table_s, np.asarray(table.span_s, dtype=float)]), S, gap)
     values = point_limits(*derivatives(s), axes, limits)
     for _ in range(REFINE_PASSES):
         rows = np.vstack([values.cruise, values.ladder])

@@ -12,6 +12,7 @@ from nurbs_cnc.core.geometry.arclength import (
     arc_length,
     parametric_speed,
 )
+from nurbs_cnc.core.geometry.arclength_inverse import arc_length_inverse
 from nurbs_cnc.core.geometry.basis import (
     basis_integral,
     check_parameters,
@@ -34,6 +35,7 @@ __all__ = [
     "QuadratureResult",
     "adaptive_simpson38",
     "arc_length",
+    "arc_length_inverse",
     "basis_integral",
     "check_parameters",
     "derivative_operator",

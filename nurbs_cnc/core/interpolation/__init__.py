@@ -6,7 +6,7 @@ Lei et al. (Sec. 4.2.1) and the multi-segment feed correction polynomial (Eq. 4.
 """
 from __future__ import annotations
 
-from nurbs_cnc.core.interpolation.exact import arc_length_inverse
+from nurbs_cnc.core.geometry.arclength_inverse import arc_length_inverse
 from nurbs_cnc.core.interpolation.fcp import FcpStepper, FeedCorrectionPolynomial
 from nurbs_cnc.core.interpolation.fcp_fit import attach_feed_correction, fit_feed_correction
 from nurbs_cnc.core.interpolation.fluctuation import FeedFluctuation, feed_fluctuation

@@ -15,7 +15,7 @@ At a turn much sharper than the feed step (radius comparable to V Ts) Eq. 4.93 i
 chord instead of the arc: the estimate is low by about (V Ts kappa)^2 / 6 for any interpolator,
 exact or not (0.017 % at kappa = 0.4 1/mm, 50 mm/s, 1 ms; tens of percent at kappa = 20 1/mm).
 Passing ``reference_positions`` - the positions of the exact arc-length interpolation
-(:func:`~.exact.arc_length_inverse`) - compares the estimate with the same estimate of the exact
+(:func:`~nurbs_cnc.core.geometry.arc_length_inverse`) - compares the estimate with the same estimate of the exact
 motion instead, which leaves only the interpolator's error.
 """
 from __future__ import annotations

@@ -31,7 +31,7 @@ import numpy as np
 from nurbs_cnc.core.errors import DomainError, InputError
 from nurbs_cnc.core.geometry.double_spline import DoubleSpline
 from nurbs_cnc.core.geometry.nurbs import NurbsCurve
-from nurbs_cnc.core.interpolation.exact import arc_length_inverse
+from nurbs_cnc.core.geometry.arclength_inverse import arc_length_inverse
 from nurbs_cnc.core.interpolation.fcp import FeedCorrectionPolynomial
 from nurbs_cnc.core.interpolation.fcp_fit import fit_feed_correction
 from nurbs_cnc.core.interpolation.fluctuation import FeedFluctuation, feed_fluctuation
@@ -302,7 +302,7 @@ class Interpolator:
                                    fallbacks=int(extra.get("fallbacks", 0)), compute_time=elapsed, details=details)
 
     def exact_positions(self, s) -> np.ndarray:
-        """C(u(s)) with the exact arc-length inverse (:func:`~.exact.arc_length_inverse`): the reference a
+        """C(u(s)) with the exact arc-length inverse (:func:`~nurbs_cnc.core.geometry.arc_length_inverse`): the reference a
         perfect interpolator would command; offline only."""
         return self.curve(arc_length_inverse(self.curve, self.arc_table, self._check_displacements(s)))
 

@@ -9,7 +9,8 @@ from scipy.integrate import quad
 from scipy.interpolate import make_lsq_spline
 
 from nurbs_cnc.core.feed import FeedLimits, ScheduleStatus
-from nurbs_cnc.core.feed.schedule import ArcLengthInverse, schedule_toolpath, toolpath_constraint_curve
+from nurbs_cnc.core.feed.schedule import schedule_toolpath, toolpath_constraint_curve
+from nurbs_cnc.core.geometry import arc_length_inverse
 from nurbs_cnc.core.geometry import DoubleSpline, NurbsCurve, arc_length
 from nurbs_cnc.core.kinematics import kinematics_for
 from nurbs_cnc.core.machine import load_machine
@@ -42,7 +43,7 @@ def axis_references(document, machine, profile, Ts: float):
     """Q(k Ts) through u(s) and the inverse kinematics, and their derivatives by Eq. 4.93-4.94."""
     spline = document.spline()
     _, s = profile.sample(Ts)
-    u = ArcLengthInverse(spline.tool_tip, document.arc_length)(s)
+    u = arc_length_inverse(spline.tool_tip, document.arc_length, s)
     C = spline.position(u)
     if C.shape[1] == 2:
         C = np.column_stack([C, np.zeros(len(u))])
@@ -100,9 +101,8 @@ def test_spiral_constraint_curve_is_the_thesis_one_at_scale_1(spiral):
 def test_arc_length_inverse_matches_quadrature(spiral):
     document, _ = spiral
     curve = document.spline().tool_tip
-    inverse = ArcLengthInverse(curve, document.arc_length)
-    s = np.linspace(0.0, inverse.length, 23)
-    u = inverse(s)
+    s = np.linspace(0.0, document.arc_length.length, 23)
+    u = arc_length_inverse(curve, document.arc_length, s)
     speed = lambda x: float(np.linalg.norm(curve(x, 1)))  # noqa: E731
     breaks = curve.breakpoints()
     for target, value in zip(s[1:], u[1:]):

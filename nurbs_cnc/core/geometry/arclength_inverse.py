@@ -1,4 +1,5 @@
-"""The exact inverse of the arc length, u(s), as a reference for the interpolators (not real time).
+"""The inverse of the arc length, u(s), to rounding: the scheduler's grid and the interpolators'
+reference (not real time; the feed correction polynomial is the real-time approximation).
 
 Each s is bracketed between two points of the (u_i, s_i) table (Sec. 3.5) and solved by Newton's
 method on
@@ -9,9 +10,9 @@ with the integral by Gauss-Legendre (the table's intervals are the accepted inte
 adaptive quadrature, on which |C'| is smooth) and the iterate kept inside the bracket by
 bisection. Accurate to the table's own accuracy (eps_S) plus ~1e-12 mm, vectorized over s.
 
-Its use is as an oracle: positions C(u(s_k)) are what a perfect interpolator would command, so the
-feed they show under Eq. 4.93 separates the sampling of the path (the chord over 2 Ts at a sharp
-turn) from the interpolator's own error (see :func:`~.fluctuation.feed_fluctuation`).
+As an oracle, positions C(u(s_k)) are what a perfect interpolator would command, so the feed they
+show under Eq. 4.93 separates the sampling of the path (the chord over 2 Ts at a sharp turn) from
+the interpolator's own error (see :mod:`nurbs_cnc.core.interpolation.fluctuation`).
 """
 from __future__ import annotations
 
