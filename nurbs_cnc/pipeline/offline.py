@@ -101,6 +101,7 @@ def run_offline(program: RunProgram, config: RunConfig) -> OfflineResult:
 
     meas, meas_v, act, act_v, eff = (np.empty((N, n)) for _ in range(5))
     tool_C, tool_O = np.empty((N, 3)), np.empty((N, 3))
+    loop_started = _time.perf_counter()
     sample = plant.reset(q_ref[0], v_ref[0])
     rows = [list(zip(*cols)) for cols in zip(q_ref.tolist(), v_ref.tolist(), a_ref.tolist())]
     for k in range(N):
@@ -114,6 +115,7 @@ def run_offline(program: RunProgram, config: RunConfig) -> OfflineResult:
         efforts = [servo.answer(k, refs[j], (sample.position[j], sample.velocity[j])) for j, servo in enumerate(servos)]
         sample = plant.apply(k, efforts)
         eff[k] = sample.effort
+    lockstep_s = _time.perf_counter() - loop_started
     series = {
         "time": np.concatenate(t), "s": np.concatenate(s), "u": np.concatenate(u),
         "tool_reference": np.vstack(C), "tool_reference_axis": np.vstack(O),
@@ -130,6 +132,7 @@ def run_offline(program: RunProgram, config: RunConfig) -> OfflineResult:
                        "fcp_segments": program.fcp.n_segments}
     metrics["loops"] = {name: _loop_summary(a) for name, a in analyses.items()}
     metrics["compute_time_s"] = _time.perf_counter() - started
+    metrics["lockstep_time_s"] = lockstep_s
     return OfflineResult(tuple(program.machine.axis_names), series, metrics, config.to_dict())
 
 

@@ -36,7 +36,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from nurbs_cnc.ros import convert, qos
 from nurbs_cnc.ros.diagnostics import ERROR, OK, WARN, Diagnostics
-from nurbs_cnc.ros.nodes import common
+from nurbs_cnc.ros.nodes import common, wire
 from nurbs_cnc.ros.params import Param, declare
 
 NAME = "drive_plant"
@@ -66,7 +66,9 @@ class DrivePlant(Node):
         self.tool_pub = self.create_publisher(PoseStamped, common.TOOL_STATE, qos.STREAM)
         self.clock_pub = self.create_publisher(Clock, common.CLOCK, qos.STREAM)
         self.state_pub = self.create_publisher(String, common.RUN_STATE, qos.LATCHED)
-        self.effort_sub = self.create_subscription(JointState, common.AXIS_EFFORT, self._on_effort, qos.STREAM)
+        # raw: the per-step messages go through fixed CDR layouts (wire.py)
+        self.effort_sub = self.create_subscription(JointState, common.AXIS_EFFORT, self._on_effort, qos.STREAM,
+                                                   raw=True)
         self.create_subscription(JointTrajectory, common.AXIS_REFERENCE, self._on_reference, qos.STREAM)
         self.create_subscription(String, common.RUN_STATE, self._on_state, common.RUN_STATE_SUBSCRIPTION)
         self.create_service(SetBool, "~/emergency_stop", self._on_emergency_stop)
@@ -76,7 +78,8 @@ class DrivePlant(Node):
         self.start_pose = None
         self.reference_high = -1
         self.efforts: dict[str, float] = {}
-        self.joint_msg = JointState(name=list(self.axes))
+        self.joint_layout = wire.JointStateLayout(self.axes)
+        self.effort_layouts = [(a, wire.JointStateLayout([a], (0, 0, 1))) for a in self.axes]
         self.clock_msg = Clock()
         self.tool_msg = PoseStamped()
         self.tool_msg.header.frame_id = "workpiece"
@@ -149,19 +152,26 @@ class DrivePlant(Node):
         self._publish_joints(sample, sec, nsec)
 
     def _publish_joints(self, sample, sec, nsec) -> None:
-        msg = self.joint_msg
-        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
-        msg.position, msg.velocity, msg.effort = sample.position, sample.velocity, sample.effort
-        self.joint_pub.publish(msg)
+        self.joint_pub.publish(self.joint_layout.encode(sec, nsec, sample.position, sample.velocity, sample.effort))
         self.last_publish = time.monotonic()
 
-    def _on_effort(self, msg: JointState) -> None:
+    def _on_effort(self, raw: bytes) -> None:
         if self.state != "running":
             return
-        k = convert.stamp_ns(msg.header.stamp) // self.ts_ns
-        if k != self.plant.k:
+        for axis, layout in self.effort_layouts:
+            if layout.matches(raw):
+                sec, nsec = layout.stamp(raw)
+                effort = layout.values(raw, 2)[0]
+                break
+        else:
+            msg = wire.decode(raw)
+            if len(msg.name) != 1 or len(msg.effort) != 1:
+                return
+            axis, effort = msg.name[0], msg.effort[0]
+            sec, nsec = msg.header.stamp.sec, msg.header.stamp.nanosec
+        if (sec * convert.NANOSECONDS + nsec) // self.ts_ns != self.plant.k or axis not in self.axes:
             return                                     # an answer to a re-sent older state
-        self.efforts[msg.name[0]] = msg.effort[0]
+        self.efforts[axis] = effort
         if len(self.efforts) == len(self.axes):
             self._advance()
 

@@ -16,7 +16,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from nurbs_cnc.ros import qos
 from nurbs_cnc.ros.diagnostics import ERROR, Diagnostics
-from nurbs_cnc.ros.nodes import common
+from nurbs_cnc.ros.nodes import common, wire
 from nurbs_cnc.ros.params import Param, declare
 
 PARAMS = (Param("axis", "x", "machine axis this servo drives", read_only=True),) + common.run_params(
@@ -39,7 +39,8 @@ class ServoController(Node):
         self.ts_ns = int(round(self.machine.sample_time * 1e9))
         self.diagnostics = Diagnostics(self)
         self.publisher = self.create_publisher(JointState, common.AXIS_EFFORT, qos.STREAM)
-        self.create_subscription(JointState, common.JOINT_STATES, self._on_joint_states, qos.STREAM)
+        # raw: the per-step messages are read and written through fixed CDR layouts (wire.py)
+        self.create_subscription(JointState, common.JOINT_STATES, self._on_joint_states, qos.STREAM, raw=True)
         self.create_subscription(JointTrajectory, common.AXIS_REFERENCE, self._on_reference, qos.STREAM)
         self.create_subscription(String, common.RUN_STATE, self._on_state, common.RUN_STATE_SUBSCRIPTION)
         self.refs: dict[int, tuple] = {}
@@ -47,7 +48,8 @@ class ServoController(Node):
         self.run = 0
         self._index = None
         self._joint_index = None
-        self._msg = JointState(name=[self.axis], effort=[0.0])
+        self._joints = None                           # layout of the plant's joint_states
+        self._effort = wire.JointStateLayout([self.axis], (0, 0, 1))
 
     def _on_state(self, msg: String) -> None:
         state = common.parse_state(msg.data)
@@ -68,19 +70,27 @@ class ServoController(Node):
         if self.pending is not None:
             self._answer(*self.pending)
 
-    def _on_joint_states(self, msg: JointState) -> None:
-        if self._joint_index is None:
-            self._joint_index = list(msg.name).index(self.axis)
-        j = self._joint_index
-        stamp = msg.header.stamp
-        k = (stamp.sec * 1_000_000_000 + stamp.nanosec) // self.ts_ns
+    def _on_joint_states(self, raw: bytes) -> None:
+        layout = self._joints
+        if layout is not None and layout.matches(raw):
+            sec, nsec = layout.stamp(raw)
+            j = self._joint_index
+            position, velocity = layout.values(raw, 0)[j], layout.values(raw, 1)[j]
+        else:
+            msg = wire.decode(raw)
+            names = list(msg.name)
+            self._joint_index = j = names.index(self.axis)
+            self._joints = wire.JointStateLayout(names, (len(msg.position), len(msg.velocity), len(msg.effort)))
+            sec, nsec = msg.header.stamp.sec, msg.header.stamp.nanosec
+            position, velocity = msg.position[j], msg.velocity[j]
+        k = (sec * 1_000_000_000 + nsec) // self.ts_ns
         stage = self.stage
         if k == stage.last_step:
-            self._send(stamp, stage.last_effort)              # a re-sent state: the same answer
+            self._send((sec, nsec), stage.last_effort)        # a re-sent state: the same answer
         elif k == stage.last_step + 1 or k == 0:
             if k == 0 and stage.last_step >= 0:
                 stage.reset()
-            self._answer(k, stamp, msg.position[j], msg.velocity[j])
+            self._answer(k, (sec, nsec), position, velocity)
 
     def _answer(self, k, stamp, position, velocity) -> None:
         ref = self.refs.pop(k, None)
@@ -96,10 +106,7 @@ class ServoController(Node):
         self._send(stamp, effort)
 
     def _send(self, stamp, effort: float) -> None:
-        msg = self._msg
-        msg.header.stamp = stamp
-        msg.effort[0] = effort
-        self.publisher.publish(msg)
+        self.publisher.publish(self._effort.encode(stamp[0], stamp[1], effort=(effort,)))
 
 
 def main(argv=None) -> int:
