@@ -89,6 +89,7 @@ def resolve_topics(topics: dict, namespace: str | None = None) -> dict[str, str]
 
 
 def _read(path, namespace: str | None) -> tuple[BagRun, dict]:
+    """The run's messages: role -> [(serialized bytes, receive time ns)], documents parsed."""
     from rclpy.serialization import deserialize_message
 
     from nurbs_cnc.bag.reader import BagReader
@@ -101,15 +102,14 @@ def _read(path, namespace: str | None) -> tuple[BagRun, dict]:
                  bytes_read=None if scan is None else scan.valid_bytes,
                  file_bytes=reader.mcap_path.stat().st_size)
     role_of = {topic: role for role, topic in roles.items()}
-    classes = {topic: _message_class(reader.topics[topic].type) for topic in list(roles.values()) + documents}
+    string = _message_class(DOCUMENT_TYPE)
     raw = {role: [] for role in roles}
     for message in reader.messages(topics=list(roles.values()) + documents):
-        msg = deserialize_message(message.data, classes[message.topic])
         role = role_of.get(message.topic)
         if role is None:
-            _document(run, msg.data, message.topic)
+            _document(run, deserialize_message(message.data, string).data, message.topic)
         else:
-            raw[role].append((msg, message.log_time_ns))
+            raw[role].append((message.data, message.log_time_ns))
     return run, raw
 
 
@@ -132,29 +132,38 @@ def _stamp_ns(stamp) -> int:
 
 
 class _Stream:
-    """Rows of one stream keyed by sample index; the first message of a k wins (a re-sent
-    joint state during the start-up handshake repeats it)."""
+    """Rows (n, width) of one stream at sorted, distinct sample indices ``k``; the first message
+    of a k wins (the plant re-sends a joint state while it waits for answers)."""
 
-    def __init__(self, name: str, width: int):
+    def __init__(self, name: str, k, rows, wall=None, width: int | None = None):
+        k = np.asarray(k, dtype=np.int64)
+        rows = np.asarray(rows, dtype=float).reshape(k.size, -1 if k.size else (width or 0))
+        order = np.argsort(k, kind="stable")
         self.name = name
-        self.rows: dict[int, tuple] = {}
-        self.wall: dict[int, int] = {}
-        self.width = width
+        self.k, first = np.unique(k[order], return_index=True)
+        self.rows = rows[order][first]
+        self.wall = None if wall is None else np.asarray(wall, dtype=np.int64)[order][first]
 
-    def put(self, k: int, row, wall_ns: int | None = None) -> None:
-        if k not in self.rows:
-            self.rows[k] = tuple(row)
-            if wall_ns is not None:
-                self.wall[k] = wall_ns
+    def run_from(self, k0: int) -> tuple[int, int | None]:
+        """(contiguous samples from k0, first missing k if samples follow the hole, else None)."""
+        i0 = int(np.searchsorted(self.k, k0))
+        tail = self.k[i0:] - (k0 + np.arange(self.k.size - i0))
+        holes = np.flatnonzero(tail)
+        if holes.size == 0:
+            return int(tail.size), None
+        return int(holes[0]), k0 + int(holes[0])
 
-    def dense(self, k0: int, n: int) -> np.ndarray:
-        return np.array([self.rows[k] for k in range(k0, k0 + n)], dtype=float).reshape(n, self.width)
+    def take(self, k0: int, n: int, values=None) -> np.ndarray:
+        i0 = int(np.searchsorted(self.k, k0))
+        return (self.rows if values is None else values)[i0:i0 + n]
 
 
-def _sample(t_ns: int, ts_ns: int, topic: str) -> int:
-    k, rest = divmod(t_ns, ts_ns)
-    if rest:
-        raise InputError(f"{topic}: stamp {t_ns} ns is not a multiple of the sample time {ts_ns} ns "
+def _samples(stamps_ns: np.ndarray, ts_ns: int, topic: str) -> np.ndarray:
+    """k = t / Ts for integer-nanosecond stamps; InputError unless every stamp is a multiple."""
+    k, rest = np.divmod(np.asarray(stamps_ns, dtype=np.int64), ts_ns)
+    if np.any(rest):
+        bad = int(np.asarray(stamps_ns)[np.flatnonzero(rest)[0]])
+        raise InputError(f"{topic}: stamp {bad} ns is not a multiple of the sample time {ts_ns} ns "
                          "(wrong machine, or not a nurbs_cnc run?)")
     return k
 
@@ -166,71 +175,139 @@ def _axis_index(names, axes: tuple[str, ...], topic: str) -> list[int]:
     return [list(names).index(a) for a in axes]
 
 
+def _poses(items, topic: str, ts_ns: int) -> _Stream:
+    """tool pose stream: rows (x, y, z, unit tool axis) per k, from PoseStamped bytes."""
+    from rclpy.serialization import deserialize_message
+
+    from nurbs_cnc.analysis.cdr import decode_poses
+
+    datas = [d for d, _ in items]
+    batch = decode_poses(datas)
+    stamps, values = list(batch.stamp_ns), [batch.values] if batch.index.size else []
+    cls = _message_class(ROLES["tool_reference"])
+    for i in batch.fallback:
+        msg = deserialize_message(datas[i], cls)
+        p, o = msg.pose.position, msg.pose.orientation
+        stamps.append(_stamp_ns(msg.header.stamp))
+        values.append(np.array([[p.x, p.y, p.z, o.x, o.y, o.z, o.w]]))
+    values = np.vstack(values) if values else np.empty((0, 7))
+    # the core's conversion, elementwise on arrays: the same bits as the nodes' per-sample floats
+    axis = np.column_stack(axis_from_quaternion(values[:, 3], values[:, 4], values[:, 5], values[:, 6]))
+    return _Stream(topic, _samples(np.array(stamps, dtype=np.int64), ts_ns, topic),
+                   np.hstack([values[:, :3], axis.reshape(-1, 3)]), width=6)
+
+
+def _joint_groups(items, topic: str):
+    """JointState bytes -> [(positions in items, stamps ns, names, position, velocity, effort)],
+    one group per set of joint names (arrays (n, len)); messages off the fast path one by one."""
+    from rclpy.serialization import deserialize_message
+
+    from nurbs_cnc.analysis.cdr import decode_joint_states
+
+    datas = [d for d, _ in items]
+    batch = decode_joint_states(datas)
+    groups = []
+    if batch.index.size:
+        names = np.array(["\x00".join(n) for n in batch.names])
+        for key in np.unique(names):
+            sel = np.flatnonzero(names == key)
+            groups.append((batch.index[sel], batch.stamp_ns[sel], batch.names[sel[0]], batch.field(0)[sel],
+                           batch.field(1)[sel], batch.field(2)[sel]))
+    cls = _message_class(ROLES["joint_states"])
+    for i in batch.fallback:
+        msg = deserialize_message(datas[i], cls)
+        groups.append((np.array([i]), np.array([_stamp_ns(msg.header.stamp)]), tuple(msg.name),
+                       np.array([msg.position], dtype=float).reshape(1, -1),
+                       np.array([msg.velocity], dtype=float).reshape(1, -1),
+                       np.array([msg.effort], dtype=float).reshape(1, -1)))
+    return groups
+
+
+def _joint_states(items, topic: str, axes, ts_ns: int) -> tuple[_Stream, _Stream]:
+    """(encoder positions and velocities per k, efforts held over [t_k, t_k+1) from the next state)."""
+    n = len(axes)
+    k_all, rows, wall, held_k, held = [], [], [], [], []
+    logs = np.array([t for _, t in items], dtype=np.int64)
+    for index, stamps, names, position, velocity, effort in _joint_groups(items, topic):
+        columns = _axis_index(names, axes, topic)
+        k = _samples(stamps, ts_ns, topic)
+        v = velocity[:, columns] if velocity.shape[1] == len(names) else np.full((k.size, n), math.nan)
+        k_all.append(k)
+        rows.append(np.hstack([position[:, columns], v]))
+        wall.append(logs[index])
+        if effort.shape[1] == len(names):
+            later = k > 0
+            held_k.append(k[later] - 1)
+            held.append(effort[later][:, columns])
+    cat = (lambda parts, width: np.concatenate(parts) if parts else np.empty((0,) + width))
+    states = _Stream("joint_states", cat(k_all, ()), cat(rows, (2 * n,)), cat(wall, ()), width=2 * n)
+    return states, _Stream("joint_effort", cat(held_k, ()), cat(held, (n,)), width=n)
+
+
+def _axis_efforts(items, topic: str, axes, ts_ns: int) -> _Stream:
+    """Efforts per k from one JointState per axis (name = [axis], effort = [V]); a sample counts
+    once every axis answered it."""
+    per_axis: dict[str, list] = {a: [] for a in axes}
+    for _, stamps, names, _, _, effort in _joint_groups(items, topic):
+        k = _samples(stamps, ts_ns, topic)
+        for j, name in enumerate(names):
+            if name in per_axis and j < effort.shape[1]:
+                per_axis[name].append((k, effort[:, j]))
+    streams = [_Stream(a, np.concatenate([k for k, _ in parts]) if parts else np.empty(0, dtype=np.int64),
+                       np.concatenate([v for _, v in parts]) if parts else np.empty(0), width=1)
+               for a, parts in per_axis.items()]
+    common = streams[0].k
+    for stream in streams[1:]:
+        common = np.intersect1d(common, stream.k, assume_unique=True)
+    values = np.column_stack([s.rows[np.searchsorted(s.k, common), 0] for s in streams]) if common.size \
+        else np.empty((0, len(axes)))
+    return _Stream("axis_effort", common, values, width=len(axes))
+
+
+def _axis_references(items, topic: str, axes, ts_ns: int) -> _Stream:
+    """JointTrajectory points -> rows (q, v, a) per k: k = (stamp + time_from_start) / Ts."""
+    from rclpy.serialization import deserialize_message
+
+    cls = _message_class(ROLES["axis_reference"])
+    k_all, rows = [], []
+    for data, _ in items:
+        msg = deserialize_message(data, cls)
+        index = _axis_index(msg.joint_names, axes, topic)
+        t0 = _stamp_ns(msg.header.stamp)
+        for point in msg.points:
+            q, v, a = point.positions, point.velocities, point.accelerations
+            k = int(_samples(np.array([t0 + _stamp_ns(point.time_from_start)]), ts_ns, topic)[0])
+            if len(v) != len(q) or len(a) != len(q):
+                raise InputError(f"{topic}: the point for sample {k} lacks velocities or accelerations "
+                                 "(the servos' feedforward); a run report needs them")
+            k_all.append(k)
+            rows.append([q[i] for i in index] + [v[i] for i in index] + [a[i] for i in index])
+    return _Stream("axis_reference", k_all, rows, width=3 * len(axes))
+
+
 def _streams(raw: dict, topics: dict, machine: Machine) -> dict[str, _Stream]:
     ts_ns = int(round(machine.sample_time * NS))
     axes = machine.axis_names
-    n = len(axes)
-    out = {}
-    for role in ("tool_reference", "tool_state"):
-        if role not in raw:
-            continue
-        stream = out[role] = _Stream(role, 6)
-        for msg, _ in raw[role]:
-            p, o = msg.pose.position, msg.pose.orientation
-            k = _sample(_stamp_ns(msg.header.stamp), ts_ns, topics[role])
-            stream.put(k, (p.x, p.y, p.z) + axis_from_quaternion(o.x, o.y, o.z, o.w))
-    stream = out["axis_reference"] = _Stream("axis_reference", 3 * n)
-    for msg, _ in raw["axis_reference"]:
-        index = _axis_index(msg.joint_names, axes, topics["axis_reference"])
-        t0 = _stamp_ns(msg.header.stamp)
-        for point in msg.points:
-            k = _sample(t0 + _stamp_ns(point.time_from_start), ts_ns, topics["axis_reference"])
-            q, v, a = point.positions, point.velocities, point.accelerations
-            if len(v) != len(q) or len(a) != len(q):
-                raise InputError(f"{topics['axis_reference']}: the point for sample {k} lacks velocities or "
-                                 "accelerations (the servos' feedforward); a run report needs them")
-            stream.put(k, [q[i] for i in index] + [v[i] for i in index] + [a[i] for i in index])
-    stream = out["joint_states"] = _Stream("joint_states", 2 * n)
-    held = _Stream("joint_effort", n)
-    for msg, log_ns in raw["joint_states"]:
-        index = _axis_index(msg.name, axes, topics["joint_states"])
-        k = _sample(_stamp_ns(msg.header.stamp), ts_ns, topics["joint_states"])
-        velocity = [msg.velocity[i] for i in index] if len(msg.velocity) == len(msg.name) else [math.nan] * n
-        stream.put(k, [msg.position[i] for i in index] + velocity, log_ns)
-        if len(msg.effort) == len(msg.name) and k > 0:
-            held.put(k - 1, [msg.effort[i] for i in index])     # held over [t_k-1, t_k)
-    if "axis_effort" in raw:
-        efforts: dict[int, dict[str, float]] = {}
-        for msg, _ in raw["axis_effort"]:
-            k = _sample(_stamp_ns(msg.header.stamp), ts_ns, topics["axis_effort"])
-            row = efforts.setdefault(k, {})
-            for name, value in zip(msg.name, msg.effort):
-                row.setdefault(name, value)
-        stream = out["axis_effort"] = _Stream("axis_effort", n)
-        for k, row in efforts.items():
-            if all(a in row for a in axes):
-                stream.put(k, [row[a] for a in axes])
-    if "axis_effort" not in out or not out["axis_effort"].rows:
-        out["axis_effort"] = held
+    out = {role: _poses(raw[role], topics[role], ts_ns) for role in ("tool_reference", "tool_state") if role in raw}
+    out["axis_reference"] = _axis_references(raw["axis_reference"], topics["axis_reference"], axes, ts_ns)
+    out["joint_states"], held = _joint_states(raw["joint_states"], topics["joint_states"], axes, ts_ns)
+    efforts = _axis_efforts(raw["axis_effort"], topics["axis_effort"], axes, ts_ns) if raw.get("axis_effort") else None
+    out["axis_effort"] = efforts if efforts is not None and efforts.k.size else held
     return out
 
 
 def _common_block(streams: dict[str, _Stream]) -> tuple[int, int, tuple]:
     """(k0, n, gaps): the contiguous samples every stream holds, from the latest first sample."""
-    starts = [min(s.rows) for s in streams.values() if s.rows]
-    if len(starts) < len(streams):
-        empty = [s.name for s in streams.values() if not s.rows]
+    empty = [s.name for s in streams.values() if not s.k.size]
+    if empty:
         raise InputError(f"no samples on {', '.join(empty)}: nothing to report")
-    k0 = max(starts)
-    gaps = []
-    n = None
+    k0 = max(int(s.k[0]) for s in streams.values())
+    gaps, n = [], None
     for s in streams.values():
-        k = k0
-        while k in s.rows:
-            k += 1
-        if k <= max(s.rows):
-            gaps.append((s.name, k))
-        n = k - k0 if n is None else min(n, k - k0)
+        run, hole = s.run_from(k0)
+        if hole is not None:
+            gaps.append((s.name, hole))
+        n = run if n is None else min(n, run)
     return k0, n, tuple(gaps)
 
 
@@ -284,8 +361,12 @@ def _expected(run: BagRun, feed, ts: float) -> tuple[int | None, bool]:
 
 
 def _diagnostics(raw) -> tuple[DiagnosticEvent, ...]:
+    from rclpy.serialization import deserialize_message
+
+    cls = _message_class(ROLES["diagnostics"])
     events = []
-    for msg, _ in raw or ():
+    for data, _ in raw or ():
+        msg = deserialize_message(data, cls)
         t = _stamp_ns(msg.header.stamp) / NS
         for status in msg.status:
             level = status.level if isinstance(status.level, int) else int.from_bytes(status.level, "little")
@@ -304,29 +385,28 @@ def extract_run(bag, *, machine=None, namespace: str | None = None) -> RunData:
     run, raw = _read(bag, namespace)
     machine = _machine(machine, run)
     streams = _streams(raw, run.topics, machine)
-    used = {name: s for name, s in streams.items() if name != "axis_effort" or s.rows}
+    used = {name: s for name, s in streams.items() if name != "axis_effort" or s.k.size}
     k0, n, gaps = _common_block(used)
     if n < 4:
         raise InputError(f"{run.path}: only {n} contiguous samples hold every stream; a report needs at least 4")
     nx = len(machine.axis_names)
-    ref = streams["axis_reference"].dense(k0, n)
-    joints = streams["joint_states"].dense(k0, n)
+    ref = streams["axis_reference"].take(k0, n)
+    joints = streams["joint_states"].take(k0, n)
     encoder = joints[:, :nx]
-    tool_ref = streams["tool_reference"].dense(k0, n)
-    tool = streams["tool_state"].dense(k0, n) if "tool_state" in streams else None
+    tool_ref = streams["tool_reference"].take(k0, n)
+    tool = streams["tool_state"].take(k0, n) if "tool_state" in streams else None
     actual, source, note = _actual(machine, tool, encoder)
     if tool is None:
         pose = kinematics_for(machine).forward(actual)
         tool = np.hstack([pose.C, pose.O])
-    effort = streams["axis_effort"].dense(k0, n) if used.get("axis_effort") is not None \
-        else np.full((n, nx), np.nan)
+    effort = streams["axis_effort"].take(k0, n) if "axis_effort" in used else np.full((n, nx), np.nan)
     time = np.arange(k0, k0 + n) * machine.sample_time
     feed = toolpath = None
     if "nurbs_cnc.feed_profile" in run.documents:
         feed = FeedDocument.from_json(run.documents["nurbs_cnc.feed_profile"][0])
     if "nurbs_cnc.toolpath" in run.documents:
         toolpath = ToolpathDocument.from_json(run.documents["nurbs_cnc.toolpath"][0])
-    wall = np.array([streams["joint_states"].wall.get(k, 0) for k in range(k0, k0 + n)], dtype=float) / NS
+    wall = streams["joint_states"].take(k0, n, streams["joint_states"].wall) / NS
     expected, lower = _expected(run, feed, machine.sample_time)
     coverage = Coverage(complete=run.complete, samples=n, expected_samples=expected, expected_is_lower_bound=lower,
                         bytes_read=run.bytes_read if not run.complete else run.file_bytes,

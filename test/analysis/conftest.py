@@ -68,3 +68,10 @@ def spiral_run():
 @pytest.fixture(scope="session")
 def xy_bag(xy_run, tmp_path_factory):
     return xy_run.bag(tmp_path_factory.mktemp("bags") / "xy_run")
+
+
+@pytest.fixture(scope="session")
+def typestore():
+    from rosbags.typesys import Stores, get_typestore
+
+    return get_typestore(Stores.ROS2_JAZZY)

@@ -1,5 +1,6 @@
-"""The committed sample bag, recorded by the node graph: opened by rosbags, reported, and scored
-exactly like the offline pipeline run of the same toolpath and settings."""
+"""The committed sample bag, recorded by the node graph: opened by rosbags, and reported with
+the numbers its own arrays give. (That a graph run scores like the offline pipeline is checked
+on a fresh run in test_graph_report.py: a committed recording cannot follow later code changes.)"""
 from __future__ import annotations
 
 import json
@@ -8,30 +9,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nurbs_cnc.analysis.data import RunData
 from nurbs_cnc.analysis.extract import extract_run
 from nurbs_cnc.analysis.metrics import compute_metrics
 from nurbs_cnc.analysis.report import ReportOptions, bag_report
 from nurbs_cnc.analysis.summary import number
+from nurbs_cnc.core.kinematics import kinematics_for
 
-ROOT = Path(__file__).resolve().parents[2]
-SAMPLE = ROOT / "bags" / "samples" / "s_curve_xy"
-PARAMS = ROOT / "config" / "params" / "fan_xy.yaml"
+SAMPLE = Path(__file__).resolve().parents[2] / "bags" / "samples" / "s_curve_xy"
 
 
 @pytest.fixture(scope="module")
 def recorded():
     return extract_run(SAMPLE)
-
-
-@pytest.fixture(scope="module")
-def offline(recorded):
-    from nurbs_cnc.pipeline import prepare_program, run_offline
-    from nurbs_cnc.pipeline.params_file import run_config_from_params
-
-    config = run_config_from_params(PARAMS, feedforward="velocity_acceleration")
-    program = prepare_program(recorded.toolpath, config)     # the toolpath the graph's fitter published
-    return program, run_offline(program, config)
 
 
 def test_rosbags_reads_the_sample_as_recorded():
@@ -40,30 +29,38 @@ def test_rosbags_reads_the_sample_as_recorded():
 
     with AnyReader([SAMPLE], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
-        for connection, _, raw in reader.messages(connections=[c for c in reader.connections
-                                                               if c.topic == "/cnc/joint_states"]):
-            reader.deserialize(raw, connection.msgtype)
+        states = [c for c in reader.connections if c.topic == "/cnc/joint_states"]
+        positions = np.array([reader.deserialize(raw, c.msgtype).position for c, _, raw in reader.messages(states)])
     assert counts["/cnc/tool_reference"] == counts["/cnc/tool_state"] == 1424
     assert counts["/cnc/axis_effort"] == 2 * 1424
+    # the extractor reads the same encoder positions (a re-sent first state counted once)
+    data = extract_run(SAMPLE)
+    np.testing.assert_array_equal(np.unique(positions, axis=0), np.unique(data.measured, axis=0))
 
 
-def test_sample_report_equals_the_offline_pipeline(recorded, offline, tmp_path):
-    program, result = offline
-    assert recorded.feed.profile.to_dict() == program.profile.to_dict()
-    np.testing.assert_array_equal(recorded.axis_reference, result.axis_reference)
-    np.testing.assert_array_equal(recorded.actual, result.actual)
-    np.testing.assert_array_equal(recorded.effort, result.effort)
+def test_sample_is_one_consistent_run(recorded):
+    assert recorded.coverage.complete and recorded.coverage.sample_fraction == 1.0
+    assert recorded.actual_source == "tool_state" and recorded.machine.name == "xy_table"
+    # tool_state is the forward kinematics of the actual axes; the encoders quantize them to 1 um
+    pose = kinematics_for(recorded.machine).forward(recorded.actual)
+    np.testing.assert_array_equal(pose.C, recorded.tool_position)
+    assert np.abs(recorded.measured - recorded.actual).max() <= 0.5e-3 + 1e-12
+    # the interpolator's reference follows the recorded feed profile along the recorded toolpath
+    assert recorded.feed.profile.length == pytest.approx(recorded.toolpath.length, rel=1e-9)
+    assert recorded.s[-1] == recorded.feed.profile.length
+
+
+def test_sample_report_states_the_numbers_of_its_arrays(recorded, tmp_path):
     report = bag_report(ReportOptions(bag=SAMPLE, output=tmp_path / "report"))
-    assert report.status == "complete" and report.metrics.actual_source == "tool_state"
+    assert report.status == "complete"
+    direct = compute_metrics(recorded)
     written = json.loads(report.metrics_path.read_text())
-    for key, value in result.metrics.items():
-        if key in written:
-            assert written[key] == value, key
-    direct = compute_metrics(RunData.from_offline(result, program))
+    assert written["axis_tracking_error"] == direct.base["axis_tracking_error"]
+    assert written["limits_actual"] == direct.base["limits_actual"]
     text = report.summary_path.read_text()
     for axis in ("x", "y"):
         assert f"| {axis} | {number(direct.base['axis_tracking_error'][axis]['max'])} |" in text
     assert f"max {number(direct.base['contour_error_eq_4_95_mm_max'])} mm" in text
-    assert report.metrics.violations == direct.violations == ()
-    assert 0.2 < report.metrics.realtime.factor < 100       # a wall-clock run, however loaded the machine was
+    assert direct.base["tool_tip_tracking_error_mm"]["max"] < 0.01    # feedforward: microns, not 0.1 mm
+    assert 0.2 < report.metrics.realtime.factor < 100      # a wall-clock run, however loaded the machine was
     assert all(p.stat().st_size > 10_000 for p in report.figures.values())
