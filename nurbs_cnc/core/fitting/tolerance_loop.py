@@ -6,7 +6,8 @@
         fit the lower spline (one KKT solve, Eq. 3.46 / 3.66)
         correct the parameters by point projection (Eq. 3.48-3.53) -> point errors e_k
         chord errors Q_ek (Eq. 3.55-3.59)
-        fit the upper spline on the same knots and parameters (Eq. 3.47) -> e_theta_k (Eq. 3.54)
+        once the lower spline holds e_max and Q_max: fit the upper spline on the same knots and
+        parameters (Eq. 3.47) -> e_theta_k (Eq. 3.54)
         stop when max e_k <= e_max, sum Q_ek <= Q_max and max e_theta_k <= e_theta_max
         else insert a node at the worst point (Eq. 3.24-3.28) and go on, up to the control-point cap
 
@@ -140,29 +141,41 @@ _MEASURES = ("point error", "chord error", "orientation error")
 
 def _insert_nodes(knots: np.ndarray, degree: int, locations: np.ndarray, count: int,
                   u_bar: np.ndarray) -> tuple[np.ndarray, list]:
-    """Insert up to ``count`` nodes at ``locations`` (worst first), at most one per knot span.
+    """Insert up to ``count`` nodes at ``locations`` (worst first), keeping them apart.
 
-    A node whose knot (Eq. 3.25) would leave one of the two new spans without a data parameter
-    is skipped: every span holding data is what keeps Phi^T Phi non-singular (Sec. 3.4), and a
-    span without data lets the curve loop between the points.
+    Two nodes of one pass are more than ``degree - 1`` knot spans apart (of the knots at the start
+    of the pass): a node lowers the error in the spans around it as well, so refining every
+    violating span at once would overshoot the count. See :func:`_admissible_knot` for where the
+    knot goes.
     """
     U = np.asarray(knots, dtype=float)
-    used_spans = set()
+    breaks = np.unique(U)
+    spans = np.searchsorted(breaks, locations, side="right")
+    separation = max(degree - 1, 0)
+    blocked = np.zeros(breaks.size + 1, dtype=bool)
     inserted = []
-    for u_star in locations:
+    for u_star, span in zip(locations, spans):
         if len(inserted) >= count:
             break
-        span = int(np.searchsorted(U, u_star, side="right"))
-        if span in used_spans:
+        if blocked[max(span - separation, 0): span + separation + 1].any():
             continue
         u_hat = _admissible_knot(U, degree, float(u_star), u_bar)
         if u_hat is None:
             continue
-        at = int(np.searchsorted(U, u_hat, side="right"))
-        U = np.insert(U, at, u_hat)  # Eq. 3.26
-        used_spans.add(span)
+        U = np.insert(U, int(np.searchsorted(U, u_hat, side="right")), u_hat)  # Eq. 3.26
+        blocked[span] = True
         inserted.append(float(u_star))
     return U, inserted
+
+
+# Nodes per pass when not given: one (the thesis) below this many control points, else this
+# fraction of the current count, so that a large fit needs tens of passes, not thousands.
+AUTO_SINGLE_BELOW = 100
+AUTO_GROWTH = 0.1
+
+
+def _auto_insertions(n_control: int) -> int:
+    return 1 if n_control < AUTO_SINGLE_BELOW else max(1, int(AUTO_GROWTH * n_control))
 
 
 def _admissible_knot(U: np.ndarray, degree: int, u_star: float, u_bar: np.ndarray) -> float | None:
@@ -229,13 +242,19 @@ def _evaluate(problem: FitProblem, knots, u, ends) -> _Pass:
         u, e = _pin_constrained(problem, lower, u_old, u)
     # Without a chord tolerance the chord errors only go into the report: computed once, at the end.
     Q = _chord_errors(problem, lower, u) if problem.tol_chord is not None else None
-    upper = theta = None
-    if problem.orientation is not None:
-        upper = fit_upper_spline(lower, u, problem.orientation, problem.tool_axis_length, problem.weights,
-                                 closed=problem.upper_closed, start_order=problem.start_order,
-                                 window=problem.derivative_window)
-        theta = orientation_errors(lower, upper, u, problem.orientation)
-    return _Pass(lower, upper, u, e, Q, theta, _violation(problem, e, Q, theta), _trusted(problem.q, u_old, u, e))
+    current = _Pass(lower, None, u, e, Q, None, _violation(problem, e, Q, None), _trusted(problem.q, u_old, u, e))
+    # Fig. 3.9: the upper spline is fitted once the lower one holds its tolerances.
+    if problem.orientation is not None and current.violation <= 1.0:
+        _add_upper(problem, current)
+    return current
+
+
+def _add_upper(problem: FitProblem, p: _Pass) -> None:
+    p.upper = fit_upper_spline(p.lower, p.u, problem.orientation, problem.tool_axis_length, problem.weights,
+                               closed=problem.upper_closed, start_order=problem.start_order,
+                               window=problem.derivative_window)
+    p.theta = orientation_errors(p.lower, p.upper, p.u, problem.orientation)
+    p.violation = _violation(problem, p.e, p.Q, p.theta)
 
 
 def _record(iteration: int, p: _Pass, inserted=(), reason="") -> IterationRecord:
@@ -289,7 +308,7 @@ def run_tolerance_loop(problem: FitProblem, progress: Callable[[IterationRecord]
             break
         locations, _, measures = _candidates(problem, current)
         room = problem.max_control_points - n_control
-        auto = max(1, n_control // 50) if problem.insertions is None else problem.insertions
+        auto = _auto_insertions(n_control) if problem.insertions is None else problem.insertions
         count = min(auto, room)
         new_knots, inserted = _insert_nodes(knots, p, locations, count, current.u_next) if count > 0 else (knots, [])
         reason = _MEASURES[int(measures[0])] if measures.size else ""
@@ -317,6 +336,8 @@ def run_tolerance_loop(problem: FitProblem, progress: Callable[[IterationRecord]
     final = current if status is FitStatus.CONVERGED else best
     if final.Q is None:
         final.Q = _chord_errors(problem, final.lower, final.u)
+    if problem.orientation is not None and final.upper is None:
+        _add_upper(problem, final)
     if status is FitStatus.CONVERGED and progress is not None:
         progress(history[-1])
     return _result(problem, final, status, message, history, start)
@@ -333,7 +354,7 @@ def _summary(problem: FitProblem, p: _Pass) -> str:
 
 def _result(problem: FitProblem, p: _Pass, status: FitStatus, message: str, history, start) -> FitResult:
     M = p.u.size - 1
-    length = arc_length(p.lower, eps=1e-10).length
+    length = arc_length(p.lower, eps=1e-8).length  # the thesis' 'true length' eps; documents redo it finer
     report = FitReport(
         status=status.value, message=message, degree=problem.degree, points=M + 1,
         control_points=p.lower.n_control_points, initial_control_points=problem.initial_control_points,
