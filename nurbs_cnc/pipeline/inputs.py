@@ -10,17 +10,17 @@ from nurbs_cnc.io.toolpath_document import ToolpathDocument
 __all__ = ["fit_cl", "load_toolpath"]
 
 
-def fit_cl(cl, *, fcp_eps: float = 1e-12, source: str | None = None) -> ToolpathDocument:
-    """Fit CL data (CLData or (positions, tool_axes)) -> toolpath document with the arc-length
-    table, fit report and FCP. A fit that misses its tolerances raises ConvergenceError (the
-    best fit travels as ``error.best``)."""
+def fit_cl(cl, *, fcp_eps: float = 1e-12, source: str | None = None, options=None) -> ToolpathDocument:
+    """Fit CL data (CLData or (positions, tool_axes)) with ``options`` (FitOptions, default the
+    thesis') -> toolpath document with the arc-length table, fit report and FCP. A fit that
+    misses its tolerances raises ConvergenceError (the best fit travels as ``error.best``)."""
     from nurbs_cnc.core.fitting import fit_toolpath
 
-    result = fit_toolpath(cl).raise_for_status()
+    result = fit_toolpath(cl, options).raise_for_status()
     return result.to_document(fcp_eps=fcp_eps, **({"source": {"id": source}} if source else {}))
 
 
-def load_toolpath(spec: str, *, fcp_eps: float = 1e-12, machine=None) -> ToolpathDocument:
+def load_toolpath(spec: str, *, fcp_eps: float = 1e-12, machine=None, options=None) -> ToolpathDocument:
     """A toolpath from ``spec``: a .json toolpath document, a CL file (CSV / APT / G-code,
     fitted), or a built-in example name (see ``nurbs-cnc example``)."""
     path = Path(spec)
@@ -29,7 +29,7 @@ def load_toolpath(spec: str, *, fcp_eps: float = 1e-12, machine=None) -> Toolpat
     if path.is_file():
         from nurbs_cnc.io.cl_files import read_cl
 
-        return fit_cl(read_cl(path, machine=machine), fcp_eps=fcp_eps)
+        return fit_cl(read_cl(path, machine=machine), fcp_eps=fcp_eps, options=options)
     from nurbs_cnc import examples
 
     if spec in examples.available():
@@ -39,6 +39,7 @@ def load_toolpath(spec: str, *, fcp_eps: float = 1e-12, machine=None) -> Toolpat
         from nurbs_cnc.io.cl_files import detect_format, parse_cl
 
         fmt = detect_format(Path(spec), built)
-        return fit_cl(parse_cl(built, fmt, source=spec, machine=machine), fcp_eps=fcp_eps, source=spec)
+        return fit_cl(parse_cl(built, fmt, source=spec, machine=machine), fcp_eps=fcp_eps, source=spec,
+                      options=options)
     raise InputError(f"toolpath {spec!r} is not a file or a built-in example "
                      f"(examples: {', '.join(examples.available()) or 'none'})")

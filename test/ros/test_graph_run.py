@@ -115,9 +115,11 @@ def _run(tmp_path, name, document, params, **options):
 
 
 def test_spiral_graph_reproduces_the_offline_run(tmp_path):
+    """Real-time mode paces the plant but changes no number."""
     document = spiral_document(turns=1.0, points=41)
-    outcome, bag, params_file = _run(tmp_path, "spiral", document, SPIRAL_PARAMS)
+    outcome, bag, params_file = _run(tmp_path, "spiral", document, SPIRAL_PARAMS, realtime=True)
     assert outcome.status == "done", outcome.summary()
+    assert outcome.plant["rtf"] <= 1.02 and "overruns" in outcome.plant
     _no_process_left(outcome)
     recorded = recorded_arrays(read_bag(bag), 1_000_000, 5)
     assert recorded["effort_answers"] == 5 * recorded["steps"]           # the recorder lost nothing

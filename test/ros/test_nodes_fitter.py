@@ -1,6 +1,6 @@
 """The fit service called from a separate client process (plain rclpy, standard types only):
 set ``program``, call fitter/fit_toolpath, receive the latched toolpath; a bad program answers
-success=false with the reason and the next call still works."""
+success=false with the reason and the next call still works; CL data in-band on cl_path."""
 from __future__ import annotations
 
 import json
@@ -56,6 +56,25 @@ for program in sys.argv[1:]:
         text = latest.get("text")
     results.append({"program": program, "success": response.success, "message": response.message,
                     "toolpath": text})
+# in-band CL data: a half circle as nav_msgs/Path (orientation z-axis = tool axis = +z)
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=0.0)
+call(set_params, SetParameters.Request(parameters=[Parameter(name="tol_chord", value=value)]))
+path = Path()
+for i in range(40):
+    pose = PoseStamped()
+    t = 3.141592653589793 * i / 39
+    import math
+    pose.pose.position.x, pose.pose.position.y = 50 + 30 * math.cos(t), 50 + 30 * math.sin(t)
+    pose.pose.orientation.w = 1.0
+    path.poses.append(pose)
+before = latest.get("text")
+node.create_publisher(Path, "/cnc/cl_path", qos).publish(path)
+deadline = time.monotonic() + 30.0
+while latest.get("text") in (None, before) and time.monotonic() < deadline:
+    rclpy.spin_once(node, timeout_sec=0.05)
+results.append({"program": "cl_path", "toolpath": latest.get("text") if latest.get("text") != before else None})
 print(json.dumps(results))
 node.destroy_node()
 rclpy.shutdown()
@@ -74,7 +93,7 @@ def test_fit_service_from_another_process(tmp_path):
                              capture_output=True, text=True, timeout=180)
         assert out.returncode == 0, out.stderr[-2000:]
         assert group.processes[0].running()                      # the fitter kept serving
-    good, bad, again = json.loads(out.stdout.strip().splitlines()[-1])
+    good, bad, again, inband = json.loads(out.stdout.strip().splitlines()[-1])
     assert good["success"] and again["success"]
     report = json.loads(good["message"])
     assert report["source"]["id"] == "test-spiral-1.0" and report["five_axis"] and report["fcp_segments"] >= 1
@@ -83,3 +102,5 @@ def test_fit_service_from_another_process(tmp_path):
     assert abs(document.length - 136.94) < 0.05                  # one turn of Eq. 4.96: sqrt(475) * 2 pi
     assert not bad["success"] and "nope.csv" in bad["message"] and "is not a file or a built-in example" in bad["message"]
     assert ToolpathDocument.from_json(again["toolpath"]).source["id"] == "test-fan"
+    circle = ToolpathDocument.from_json(inband["toolpath"])           # fitted from cl_path on receipt
+    assert circle.source["id"] == "cl_path" and abs(circle.length - 30 * 3.141592653589793) < 0.05

@@ -10,7 +10,8 @@ response message is the JSON fit report. A failure answers success=false with th
 the node keeps serving.
 
 Parameters: program (string), eps_mse (FCP tolerance, Eq. 4.17), path_samples (int),
-machine (kinematics for G-code A/C words).
+machine (kinematics for G-code A/C words), and the fit settings degree, tol_position,
+tol_chord, tol_orientation, max_control_points, tool_axis_length (0 = unchecked / automatic).
 """
 from __future__ import annotations
 
@@ -33,6 +34,12 @@ PARAMS = (
     Param("program", "", "CL file, toolpath JSON or example name fitted by ~/fit_toolpath"),
     Param("eps_mse", 1e-12, "feed correction polynomial tolerance (Eq. 4.17) [u^2]", 1e-16, 1e-3),
     Param("path_samples", 1000, "samples of the toolpath_path preview", 2, 100000),
+    Param("degree", 3, "spline degree p of the fit", 1, 9),
+    Param("tol_position", 0.02, "largest point error e_max (Eq. 3.53) [mm]; 0 = not checked", 0.0, 1e3),
+    Param("tol_chord", 0.005, "allowed chord-error sum (Eq. 3.55); 0 = not checked", 0.0, 1e3),
+    Param("tol_orientation", 0.001, "largest orientation error (Eq. 3.54) [rad]; 0 = not checked", 0.0, 3.2),
+    Param("max_control_points", 0, "control point cap; 0 = the number of data points", 0, 100000),
+    Param("tool_axis_length", 10.0, "H of Eq. 3.47 [mm]", 1e-6, 1e4),
     common.MACHINE,
     common.EXECUTOR,
 )
@@ -62,6 +69,15 @@ class Fitter(Node):
         self.fits = 0
 
     # -- fitting ------------------------------------------------------------------------------
+    def _options(self):
+        from nurbs_cnc.core.fitting import FitOptions
+
+        get = lambda name: self.get_parameter(name).value  # noqa: E731
+        return FitOptions(degree=get("degree"), tol_position=get("tol_position") or None,
+                          tol_chord=get("tol_chord") or None, tol_orientation=get("tol_orientation") or None,
+                          max_control_points=get("max_control_points") or None,
+                          tool_axis_length=get("tool_axis_length"))
+
     def _fit_program(self, program: str):
         from nurbs_cnc.pipeline.inputs import load_toolpath
         from nurbs_cnc.pipeline.program import attach_feed_correction
@@ -69,7 +85,8 @@ class Fitter(Node):
         if not program:
             raise NurbsCncError("parameter 'program' is empty: set it to a CL file, toolpath JSON or example name")
         eps = self.get_parameter("eps_mse").value
-        document = load_toolpath(program, fcp_eps=eps, machine=self.get_parameter("machine").value)
+        document = load_toolpath(program, fcp_eps=eps, machine=self.get_parameter("machine").value,
+                                 options=self._options())
         return attach_feed_correction(document, eps)
 
     def _publish(self, document) -> dict:
@@ -120,7 +137,8 @@ class Fitter(Node):
             positions = np.array([p for p, _ in poses])
             axes = np.array([a for _, a in poses])
             eps = self.get_parameter("eps_mse").value
-            document = attach_feed_correction(fit_cl((positions, axes), fcp_eps=eps, source="cl_path"), eps)
+            document = attach_feed_correction(
+                fit_cl((positions, axes), fcp_eps=eps, source="cl_path", options=self._options()), eps)
             self._publish(document)
         except (NurbsCncError, ValueError) as error:
             self.diagnostics.publish(ERROR, "cl_path", f"fit of the in-band CL path failed: {error}")
