@@ -153,3 +153,22 @@ def test_killing_a_servo_stops_the_run_and_names_it(tmp_path):
     _no_process_left(outcome)
     states = [m.data for m in read_bag(bag)["/cnc/run_state"]]
     assert any('"estop"' in s and "servo_y" in s for s in states)     # the bag is closed and readable
+
+
+def test_a_program_the_machine_cannot_run_fails_fast_with_the_reason(tmp_path, capsys):
+    from nurbs_cnc.cli.main import main
+
+    shifted = fan_document()
+    import dataclasses
+
+    shifted = dataclasses.replace(shifted, tool_tip=shifted.tool_tip - [200.0, 0.0])   # x leaves [0, 300] mm
+    program = tmp_path / "outside.json"
+    shifted.to_file(program)
+    started = time.monotonic()
+    code = main(["run", "--machine", "xy_table", "--program", str(program), "--log-dir", str(tmp_path / "logs")])
+    err = capsys.readouterr().out
+    assert code == 2 and "run failed" in err
+    assert "feed_scheduler" in err and "axis 'x' leaves its stroke" in err
+    assert time.monotonic() - started < 40.0
+    left = [p for p in psutil.Process().children(recursive=True) if "nurbs_cnc" in " ".join(p.cmdline())]
+    assert not left

@@ -173,9 +173,12 @@ class _Client:
             self.context.try_shutdown()
 
 
-def _wait(client: _Client, group: ProcessGroup, what: str, ready, timeout: float) -> None:
+def _wait(client: _Client, group: ProcessGroup, what: str, ready, timeout: float, fail=None) -> None:
     deadline = time.monotonic() + timeout
     while not ready():
+        reason = fail() if fail is not None else None
+        if reason:
+            raise RunError(f"{reason} (while waiting for {what})")
         dead = group.dead()
         if dead:
             p = dead[0]
@@ -249,8 +252,10 @@ def run_graph(request: RunRequest) -> RunOutcome:
             raise RunError(response.message)
         outcome.fit_report = json.loads(response.message)
         timings["fit_s"] = time.monotonic() - started - timings["ready_s"]
+        errors_before = len(client.errors)
         _wait(client, group, "the interpolator to be ready (toolpath and feed profile)",
-              lambda: client.states.get("interpolator", {}).get("state") == "ready", request.ready_timeout)
+              lambda: client.states.get("interpolator", {}).get("state") == "ready", request.ready_timeout,
+              fail=lambda: next(iter(client.errors[errors_before:]), None))
         client.spin(0.3)                         # let the last discovery matches settle
         response = client.call(Trigger, f"{NAMESPACE}/interpolator/cycle_start", Trigger.Request(),
                                request.ready_timeout)
