@@ -26,7 +26,7 @@ def test_graph_run_report_agrees_with_the_offline_pipeline(tmp_path):
                                    parameters={"feedforward": "velocity_acceleration"}, log_dir=str(tmp_path / "logs")))
     assert outcome.status == "done", outcome.summary()
     report = bag_report(ReportOptions(bag=bag, output=tmp_path / "report"))
-    assert report.status == "complete"
+    assert report.status == "complete", report.metrics.coverage.to_dict()
     config = run_config_from_params(PARAMS, feedforward="velocity_acceleration")
     from nurbs_cnc.analysis.extract import extract_run
 
