@@ -59,12 +59,11 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="nurbs_cnc.ros.compose", description=__doc__)
     parser.add_argument("--axes", required=True, help="comma-separated machine axes (one servo each)")
     parser.add_argument("--set", action="append", default=[], help="node.param=value for one node")
-    parser.add_argument("--executor", default="events", choices=("events", "single"))
     args = parser.parse_args(argv[1:split])
     settings = parse_settings(args.set)
     environment.init(args=argv)
     nodes = build_nodes([a for a in args.axes.split(",") if a], settings)
-    spin(nodes, kind=args.executor)
+    spin(nodes, kind=nodes[-1].get_parameter("executor").value)     # the plant's `executor` parameter
     return 0
 
 

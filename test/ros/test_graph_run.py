@@ -155,6 +155,33 @@ def test_killing_a_servo_stops_the_run_and_names_it(tmp_path):
     assert any('"estop"' in s and "servo_y" in s for s in states)     # the bag is closed and readable
 
 
+def test_a_stalled_reference_stream_and_an_operator_stop_end_the_run(tmp_path):
+    def kill_ik(group):
+        time.sleep(0.2)
+        os.kill(next(p for p in group.processes if p.name == "inverse_kinematics").pid, signal.SIGKILL)
+
+    outcome, _, _ = _run(tmp_path, "no-ik", fan_document(), FAN_PARAMS, on_running=kill_ik, watchdog_timeout=1.0)
+    assert outcome.status == "estop", outcome.summary()
+    assert "no axis reference for step" in outcome.reason and "inverse_kinematics" in outcome.reason
+    _no_process_left(outcome)
+
+    def operator_stop(group):
+        from std_srvs.srv import SetBool
+
+        from nurbs_cnc.ros.launch.run import _Client
+
+        client = _Client(int(os.environ["ROS_DOMAIN_ID"]))
+        try:
+            response = client.call(SetBool, "/cnc/drive_plant/emergency_stop", SetBool.Request(data=True), 20.0)
+            assert response.success
+        finally:
+            client.close()
+
+    outcome, _, _ = _run(tmp_path, "operator", fan_document(), FAN_PARAMS, on_running=operator_stop, single_process=True)
+    assert outcome.status == "estop" and "emergency stop requested" in outcome.reason, outcome.summary()
+    _no_process_left(outcome)
+
+
 def test_a_program_the_machine_cannot_run_fails_fast_with_the_reason(tmp_path, capsys):
     from nurbs_cnc.cli.main import main
 
