@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Batch", "decode_joint_states", "decode_poses"]
+__all__ = ["Batch", "Trajectory", "decode_joint_states", "decode_poses", "decode_trajectory"]
 
 _HEAD = 4                       # encapsulation header before the CDR payload
 _LE = b"\x00\x01"               # CDR, little endian
@@ -128,15 +128,19 @@ def _decode(messages: list[bytes], layout_of) -> Batch:
             ok = np.all(rows[:, :2] == np.frombuffer(_LE, dtype=np.uint8), axis=1)
             for offset, value in layout.checks:
                 ok &= rows[:, offset:offset + 4].copy().view("<u4")[:, 0] == value
-            same = ok.copy()
-            # names of equal lengths may still differ (one JointState per axis): compare their bytes
-            for offset, n in layout.name_bytes:
-                chars = rows[:, offset:offset + n]
-                same &= np.all(chars == chars[0], axis=1)
-            # another layout of the same length (frame ids "" and "w" pad alike) or other names:
-            # the next round reads its own layout from the first of them
-            pending.extend(members[~same].tolist())
-            parts.append((members[same], rows[same], layout))
+            # another layout of the same length (frame ids "" and "w" pad alike): the next round
+            # reads its own layout from the first of them
+            pending.extend(members[~ok].tolist())
+            members, rows = members[ok], rows[ok]
+            if not layout.name_bytes:
+                parts.append((members, rows, layout))
+                continue
+            # equal layouts may name different joints (one JointState per axis): split by the names
+            columns = np.concatenate([np.arange(o, o + n) for o, n in layout.name_bytes])
+            _, first, inverse = np.unique(rows[:, columns], axis=0, return_index=True, return_inverse=True)
+            for j, row in enumerate(first):
+                same = inverse.reshape(-1) == j
+                parts.append((members[same], rows[same], layout_of(messages[members[row]])))
     if not parts:
         return Batch(np.empty(0, dtype=int), np.empty(0, dtype=np.int64), np.empty((0, 0)), (), (), tuple(fallback))
     # one set of array lengths for the batch (that of most messages); others go per message
@@ -174,3 +178,59 @@ def decode_joint_states(messages: list[bytes]) -> Batch:
     """sensor_msgs/JointState: ``field(0)``, ``field(1)``, ``field(2)`` = position, velocity,
     effort (n, counts[i])."""
     return _decode(messages, _joint_state_layout)
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """One trajectory_msgs/JointTrajectory: stamp_ns, joint names, per point (P, n) positions,
+    velocities, accelerations (empty (P, 0) where a point has none) and time_from_start_ns (P,)."""
+
+    stamp_ns: int
+    names: tuple
+    positions: np.ndarray
+    velocities: np.ndarray
+    accelerations: np.ndarray
+    time_from_start_ns: np.ndarray
+
+
+def decode_trajectory(data: bytes) -> Trajectory:
+    """One JointTrajectory from its CDR bytes (per message: the points vary in number);
+    ValueError if it does not parse (then deserialize it with rclpy)."""
+    try:
+        return _trajectory(data)
+    except (struct.error, UnicodeDecodeError) as error:
+        raise ValueError(f"not a JointTrajectory in little-endian CDR: {error}") from None
+
+
+def _trajectory(data: bytes) -> Trajectory:
+    layout = _Layout(data)
+    sec, nanosec = struct.unpack_from("<iI", data, _HEAD)
+    layout.string()
+    names = tuple(layout.string() for _ in range(layout.uint32(check=False)))
+    count = layout.uint32(check=False)
+    arrays = [[], [], []]
+    time_ns = np.empty(count, dtype=np.int64)
+    for i in range(count):
+        for field in range(4):                      # positions, velocities, accelerations, effort
+            n = layout.uint32(check=False)
+            if n:
+                layout._align(8)
+                start = _HEAD + layout.p
+                if start + 8 * n > len(data):
+                    raise ValueError("message too short for its points")
+                if field < 3:
+                    arrays[field].append(np.frombuffer(data, dtype="<f8", count=n, offset=start))
+                layout.p += 8 * n
+            elif field < 3:
+                arrays[field].append(np.empty(0))
+        layout._align(4)
+        t_sec, t_nanosec = struct.unpack_from("<iI", data, _HEAD + layout.p)
+        layout.p += 8
+        time_ns[i] = t_sec * 1_000_000_000 + t_nanosec
+    stacked = []
+    for field in arrays:
+        widths = {a.size for a in field}
+        if len(widths) > 1:
+            raise ValueError("points of unequal lengths")
+        stacked.append(np.vstack(field) if field else np.empty((0, 0)))
+    return Trajectory(sec * 1_000_000_000 + nanosec, names, *stacked, time_ns)

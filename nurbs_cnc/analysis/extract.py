@@ -18,6 +18,7 @@ from __future__ import annotations
 import importlib
 import json
 import math
+import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -268,21 +269,33 @@ def _axis_references(items, topic: str, axes, ts_ns: int) -> _Stream:
     """JointTrajectory points -> rows (q, v, a) per k: k = (stamp + time_from_start) / Ts."""
     from rclpy.serialization import deserialize_message
 
+    from nurbs_cnc.analysis.cdr import Trajectory, decode_trajectory
+
     cls = _message_class(ROLES["axis_reference"])
     k_all, rows = [], []
     for data, _ in items:
-        msg = deserialize_message(data, cls)
-        index = _axis_index(msg.joint_names, axes, topic)
-        t0 = _stamp_ns(msg.header.stamp)
-        for point in msg.points:
-            q, v, a = point.positions, point.velocities, point.accelerations
-            k = int(_samples(np.array([t0 + _stamp_ns(point.time_from_start)]), ts_ns, topic)[0])
-            if len(v) != len(q) or len(a) != len(q):
-                raise InputError(f"{topic}: the point for sample {k} lacks velocities or accelerations "
-                                 "(the servos' feedforward); a run report needs them")
-            k_all.append(k)
-            rows.append([q[i] for i in index] + [v[i] for i in index] + [a[i] for i in index])
-    return _Stream("axis_reference", k_all, rows, width=3 * len(axes))
+        try:
+            traj = decode_trajectory(data)
+        except (ValueError, struct.error, UnicodeDecodeError):
+            msg = deserialize_message(data, cls)
+            points = msg.points
+            traj = Trajectory(_stamp_ns(msg.header.stamp), tuple(msg.joint_names),
+                              *(np.array([getattr(p, f) for p in points], dtype=float).reshape(len(points), -1)
+                                for f in ("positions", "velocities", "accelerations")),
+                              np.array([_stamp_ns(p.time_from_start) for p in points], dtype=np.int64))
+        if not traj.time_from_start_ns.size:
+            continue
+        index = _axis_index(traj.names, axes, topic)
+        k = _samples(traj.stamp_ns + traj.time_from_start_ns, ts_ns, topic)
+        q, v, a = traj.positions, traj.velocities, traj.accelerations
+        if v.shape != q.shape or a.shape != q.shape:
+            raise InputError(f"{topic}: the points from sample {int(k[0])} lack velocities or accelerations "
+                             "(the servos' feedforward); a run report needs them")
+        k_all.append(k)
+        rows.append(np.hstack([q[:, index], v[:, index], a[:, index]]))
+    width = 3 * len(axes)
+    return _Stream("axis_reference", np.concatenate(k_all) if k_all else np.empty(0, dtype=np.int64),
+                   np.vstack(rows) if rows else np.empty((0, width)), width=width)
 
 
 def _streams(raw: dict, topics: dict, machine: Machine) -> dict[str, _Stream]:

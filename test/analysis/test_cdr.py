@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from geometry_msgs.msg import PoseStamped
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
@@ -81,3 +82,31 @@ def test_rosbags_serialization_decodes_the_same(typestore):
     np.testing.assert_array_equal(batch.field(0), values)
     np.testing.assert_array_equal(batch.field(1), -values)
     assert batch.stamp_ns.tolist() == [k * 10**9 + 5 for k in range(20)]
+
+
+def test_trajectories_equal_rclpy():
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    from nurbs_cnc.analysis.cdr import decode_trajectory
+
+    rng = np.random.default_rng(4)
+    for n_points, frame in ((50, "machine"), (1, ""), (7, "m")):
+        m = JointTrajectory()
+        m.header.stamp.sec, m.header.stamp.nanosec = 3, 250_000_000
+        m.header.frame_id = frame
+        m.joint_names = ["x", "y", "z", "a", "c"]
+        for i in range(n_points):
+            p = JointTrajectoryPoint()
+            p.positions, p.velocities, p.accelerations = ([float(v) for v in rng.normal(size=5)] for _ in range(3))
+            p.time_from_start.sec, p.time_from_start.nanosec = 0, i * 1_000_000
+            m.points.append(p)
+        data = serialize_message(m)
+        traj = decode_trajectory(data)
+        back = deserialize_message(data, JointTrajectory)
+        assert traj.stamp_ns == 3_250_000_000 and traj.names == tuple(back.joint_names)
+        for field in ("positions", "velocities", "accelerations"):
+            np.testing.assert_array_equal(getattr(traj, field), [list(getattr(p, field)) for p in back.points])
+        assert traj.time_from_start_ns.tolist() == [i * 1_000_000 for i in range(n_points)]
+    for cut in (10, 30, 60, len(data) // 2):
+        with pytest.raises(ValueError):
+            decode_trajectory(data[:cut])
