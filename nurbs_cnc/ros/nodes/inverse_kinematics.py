@@ -62,8 +62,7 @@ class InverseKinematics(Node):
         self.run, self.faulted = run, False
         self.stage = AxisReferenceStage(self.kinematics, self.ts, int(state["steps"]),
                                         branch=self.params["branch"], check_strokes=self.params["check_strokes"])
-        self.poses = {k: v for k, v in self.poses.items()}      # poses of this run may already be here
-        self._flush()
+        self._flush()                           # poses of this run may already be here
 
     def _on_pose(self, msg: PoseStamped) -> None:
         k = convert.stamp_ns(msg.header.stamp) // self.ts_ns

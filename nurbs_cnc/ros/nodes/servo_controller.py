@@ -57,7 +57,9 @@ class ServoController(Node):
             self.run = state["run"]
             self.stage.reset()
             self.pending = None
-            self.refs = {k: v for k, v in self.refs.items() if k < 0}
+            # run_state leaves the interpolator before its first pose, and the references need
+            # one more hop (inverse_kinematics), so nothing of the new run is dropped here
+            self.refs.clear()
 
     def _on_reference(self, msg: JointTrajectory) -> None:
         if self._index is None:
