@@ -62,6 +62,23 @@ def _nice(x: float) -> float:
     return float(next(m for m in (5, 2, 1) if m <= mantissa) * 10**exponent)
 
 
+def _envelope(t: np.ndarray, y: np.ndarray, points: int = 1500) -> tuple[np.ndarray, np.ndarray]:
+    """At most ~2 ``points`` samples of a long line that keep each bucket's minimum and maximum
+    (in time order), so peaks and limit violations stay visible; short lines pass through."""
+    if t.size <= 2 * points:
+        return t, y
+    width = t.size // points
+    n = width * points
+    buckets = y[:n].reshape(points, width)
+    base = np.arange(points) * width
+    i_lo, i_hi = base + np.argmin(buckets, axis=1), base + np.argmax(buckets, axis=1)
+    index = np.column_stack([np.minimum(i_lo, i_hi), np.maximum(i_lo, i_hi)]).ravel()
+    if n < t.size:                                  # the tail bucket
+        tail = n + np.array(sorted({int(np.argmin(y[n:])), int(np.argmax(y[n:]))}))
+        index = np.concatenate([index, tail])
+    return t[index], y[index]
+
+
 def _normal_error(ref: np.ndarray, act: np.ndarray) -> np.ndarray:
     """actual - reference without its component along the reference tangent (N, 3): what moves
     the tool off the path; the lag along it is left out. Where the reference rests, all of it."""
@@ -80,7 +97,7 @@ def plot_path(data: RunData, metrics: RunMetrics, path: Path) -> Path:
     left.plot(ref[:, 0], ref[:, 1], lw=1.4, color="0.35", label="reference")
     left.plot(act[:, 0], act[:, 1], lw=0.9, ls="--", color="C0", label="actual")
     left.set(title=f"tool path ({title})", xlabel="x [mm]", ylabel="y [mm]", aspect="equal")
-    left.legend(loc="best")
+    left.legend(loc="upper right")
     error = _normal_error(ref, act)
     size = float(np.max(np.ptp(ref[:, :2], axis=0))) or 1.0
     peak = float(np.max(np.linalg.norm(error, axis=1)))
@@ -92,7 +109,7 @@ def plot_path(data: RunData, metrics: RunMetrics, path: Path) -> Path:
     right.plot(magnified[k, 0], magnified[k, 1], "kx", ms=8,
                label=f"max contour error {metrics.base['contour_error_mm_max'] * 1e3:.4g} um")
     right.set(title="error magnified", xlabel="x [mm]", ylabel="y [mm]", aspect="equal")
-    right.legend(loc="best", fontsize=8)
+    right.legend(loc="upper right", fontsize=8)
     return _save(fig, path)
 
 
@@ -109,8 +126,8 @@ def plot_feed(data: RunData, metrics: RunMetrics, curve, path: Path) -> Path:
                 continue
             top.plot(curve.s, np.where(np.isfinite(values), np.minimum(values, cap), np.nan), lw=0.7, alpha=0.6,
                      label=f"{name} limit")
-        top.plot(curve.s, curve.nominal, color="k", lw=1.2, label="constraint curve (Fig. 4.16)")
-        top.plot(curve.s, curve.feed, color="0.6", lw=1.0, ls=":", label="cruise limit")
+        top.plot(curve.s, curve.nominal, color="k", lw=1.2, label="constraint curve, full A_max, J_max (Fig. 4.16)")
+        top.plot(curve.s, curve.feed, color="0.6", lw=1.0, ls=":", label="cruise limit (no tangential a, j)")
     if data.feed is not None:
         profile = data.feed.profile
         t = np.linspace(0.0, profile.duration, 4000)
@@ -127,13 +144,16 @@ def plot_feed(data: RunData, metrics: RunMetrics, curve, path: Path) -> Path:
             bottom.fill_between(t_mid, 0, 1, where=cruise, color="0.9", transform=bottom.get_xaxis_transform(),
                                 label="cruise segments")
         bottom.set(ylabel=f"fluctuation [% of {metrics.feed.reference.reference_feed:.4g} mm/s]")
-        bottom.legend(loc="best", fontsize=8)
+        bottom.legend(loc="upper right", fontsize=8)
     else:
         bottom.text(0.5, 0.5, "no feed profile in the run: fluctuation not computed", ha="center",
                     transform=bottom.transAxes)
     top.set(title="feed against the constraint curve", xlabel="s [mm]", ylabel="feed [mm/s]")
     top.set_ylim(bottom=0)
-    top.legend(loc="upper right", fontsize=7, ncol=2)
+    if top.get_legend_handles_labels()[0]:
+        top.legend(loc="upper right", fontsize=7, ncol=2)
+    else:
+        top.text(0.5, 0.5, "no feed profile or toolpath in the run", ha="center", transform=top.transAxes)
     bottom.set(title="feed fluctuation (Eq. 4.93-4.94)", xlabel="t [s]")
     return _save(fig, path)
 
@@ -149,8 +169,8 @@ def plot_axes(data: RunData, metrics: RunMetrics, path: Path) -> Path:
             ax = grid[row, col]
             t, values = actual.of(kind)
             t_ref, values_ref = reference.of(kind)
-            ax.plot(t_ref, values_ref[:, col], color="0.6", lw=0.7, label="reference")
-            ax.plot(t, values[:, col], color="C0", lw=0.8, label="actual")
+            ax.plot(*_envelope(t_ref, values_ref[:, col]), color="0.6", lw=0.7, label="reference")
+            ax.plot(*_envelope(t, values[:, col]), color="C0", lw=0.8, label="actual")
             limit = getattr(spec, kind)
             ax.axhline(limit, color="C3", ls="--", lw=0.8)
             ax.axhline(-limit, color="C3", ls="--", lw=0.8, label="limit")
@@ -165,7 +185,7 @@ def plot_axes(data: RunData, metrics: RunMetrics, path: Path) -> Path:
                 ax.set_xlabel("t [s]")
             ax.tick_params(labelsize=7)
             if col == 0 or over:
-                ax.legend(loc="best", fontsize=6)
+                ax.legend(loc="upper right", fontsize=6)
     return _save(fig, path)
 
 

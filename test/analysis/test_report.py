@@ -197,6 +197,10 @@ def test_missing_topics_and_machine_are_named(xy_run, tmp_path):
     assert data.feed is None and data.coverage.expected_samples is None
     m = compute_metrics(data)
     assert m.feed is None and any("no feed profile" in n for n in m.notes)
+    report = write_report(data, tmp_path / "bare_report")          # figures without the documents
+    assert all(p.stat().st_size > 10_000 for p in report.figures.values())
+    assert any("constraint curve not drawn" in n for n in report.notes)
+    assert "## Notes" in report.summary_path.read_text()
 
 
 def test_missing_matplotlib_names_the_plot_extra(xy_bag, tmp_path, monkeypatch, capsys):
