@@ -22,7 +22,8 @@ def fit_cl(cl, *, fcp_eps: float = 1e-12, source: str | None = None, options=Non
 
 def load_toolpath(spec: str, *, fcp_eps: float = 1e-12, machine=None, options=None) -> ToolpathDocument:
     """A toolpath from ``spec``: a .json toolpath document, a CL file (CSV / APT / G-code,
-    fitted), or a built-in example name (see ``nurbs-cnc example``)."""
+    fitted with ``options``), or a built-in example name (see ``nurbs-cnc example``; a CL
+    example is fitted with its own ``fit_options()`` unless ``options`` are given)."""
     path = Path(spec)
     if path.suffix.lower() == ".json":
         return ToolpathDocument.from_file(path)
@@ -33,6 +34,11 @@ def load_toolpath(spec: str, *, fcp_eps: float = 1e-12, machine=None, options=No
     from nurbs_cnc import examples
 
     if spec in examples.available():
+        if options is None:                     # a CL example ships the fit settings it needs
+            import importlib
+
+            module = importlib.import_module(examples.get(spec).module)
+            options = module.fit_options() if hasattr(module, "fit_options") else None
         built = examples.build(spec)
         if isinstance(built, ToolpathDocument):
             return built

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from nurbs_cnc.cli.commands.run import add_graph_arguments, parameters, report
 
-DEMO_PROGRAM = "spiral_toolpath"
+DEMO_PROGRAM = "spiral"        # CL data: the fitter fits it in the run
 DEMO_PARAMS = "spiral_5axis.yaml"
 
 
@@ -25,5 +25,5 @@ def handler(args) -> int:
                                    single_process=args.single_process, log_dir=args.log_dir))
     code = report(outcome, args.json)
     if outcome.status == "done" and outcome.bag and not args.json:
-        print(f"inspect it with: nurbs-cnc bag info {outcome.bag}")
+        print(f"inspect it with: nurbs-cnc bag info {outcome.bag}; metrics and plots: nurbs-cnc bag report {outcome.bag}")
     return code
