@@ -104,7 +104,8 @@ def plot_path(data: RunData, metrics: RunMetrics, path: Path) -> Path:
     gain = max(_nice(0.05 * size / peak), 1.0) if peak > 0 else 1.0
     magnified = ref + gain * error
     right.plot(ref[:, 0], ref[:, 1], lw=1.4, color="0.35", label="reference")
-    right.plot(magnified[:, 0], magnified[:, 1], lw=0.9, color="C3", label=f"actual, error normal to the path x {gain:g}")
+    right.plot(magnified[:, 0], magnified[:, 1], lw=0.9, color="C3",
+               label=f"actual, error normal to the path x {gain:g}")
     k = int(np.argmax(contour_distance(data)))
     right.plot(magnified[k, 0], magnified[k, 1], "kx", ms=8,
                label=f"max contour error {metrics.base['contour_error_mm_max'] * 1e3:.4g} um")

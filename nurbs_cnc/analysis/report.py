@@ -65,7 +65,8 @@ class ReportResult:
             lines.append(f"samples         {c.samples} of {'>= ' if c.expected_is_lower_bound else ''}"
                          f"{c.expected_samples} ({100 * c.sample_fraction:.4g} % of the run)")
         if not c.complete and c.byte_fraction is not None:
-            lines.append(f"recovered       {c.bytes_read} of {c.file_bytes} bytes ({100 * c.byte_fraction:.4g} %): {c.damage}")
+            lines.append(f"recovered       {c.bytes_read} of {c.file_bytes} bytes "
+                         f"({100 * c.byte_fraction:.4g} %): {c.damage}")
         tracking = ", ".join(f"{n} {v['max']:.4g} {v['unit']}" for n, v in base["axis_tracking_error"].items())
         lines.append(f"tracking max    {tracking}")
         lines.append(f"contour max     {base['contour_error_mm_max']:.4g} mm")

@@ -57,8 +57,8 @@ def _errors(data: RunData, metrics: RunMetrics) -> list[str]:
                      e["unit"]])
     lines = ["## Tracking and contour errors", ""] + _table(["axis", "max abs", "rms", "at t [s]", "unit"], rows)
     tip = base["tool_tip_tracking_error_mm"]
-    lines += ["", f"- tool-tip tracking error: max {number(tip['max'])} mm (at {number(metrics.peak_times['tool_tip_tracking_error'])} s), "
-              f"rms {number(tip['rms'])} mm",
+    lines += ["", f"- tool-tip tracking error: max {number(tip['max'])} mm "
+              f"(at {number(metrics.peak_times['tool_tip_tracking_error'])} s), rms {number(tip['rms'])} mm",
               f"- contour error (distance to the reference path): max {number(base['contour_error_mm_max'])} mm "
               f"(at {number(metrics.peak_times['contour_error'])} s)"]
     if "contour_error_eq_4_95_mm_max" in base:
@@ -125,8 +125,8 @@ def render_summary(data: RunData, metrics: RunMetrics, figures: dict[str, Path] 
         lines[-1] += f" Toolpath {data.toolpath.source.get('id', 'unnamed')}."
     lines += [""] + _status(data, metrics) + [""]
     lines += ["## Cycle time", ""]
-    lines += _table(["programmed (feed profile)", "reference motion", f"settling to {number(cycle.tolerance_mm * 1e3)} um",
-                     "recorded"],
+    lines += _table(["programmed (feed profile)", "reference motion",
+                     f"settling to {number(cycle.tolerance_mm * 1e3)} um", "recorded"],
                     [[f"{number(cycle.programmed_s)} s", f"{number(cycle.reference_motion_s)} s",
                       f"{number(cycle.settling_s)} s" if cycle.settling_s is not None else "not settled",
                       f"{number(cycle.run_s)} s"]])

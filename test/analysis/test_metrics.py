@@ -116,7 +116,8 @@ def test_jerk_and_velocity_violations_are_reported_with_axis_time_and_value():
         assert inside.sum() == v.samples
         assert v.peak == pytest.approx(predicted[inside][np.argmax(np.abs(predicted[inside]))], rel=1e-6)
         # the peak lies where cos(w t) = +-1, i.e. t = n pi / w
-        assert min(abs(v.t_peak - n * np.pi / omega) for n in range(9)) <= 1.5 * TS + 1e-12   # t_j = (k + 1/2) Ts, k >= 1
+        # (the first jerk sample is at t = 1.5 Ts)
+        assert min(abs(v.t_peak - n * np.pi / omega) for n in range(9)) <= 1.5 * TS + 1e-12
         assert v.t_start <= v.t_peak <= v.t_end
     velocity = [v for v in found if v.kind == "velocity"]
     assert [(v.axis, v.limit) for v in velocity] == [("y", 338.67)]

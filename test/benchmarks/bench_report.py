@@ -45,7 +45,8 @@ def synthetic_run(n: int) -> RunArrays:
     tip_act, axis_act = kin.forward(act)
     measured = np.round(act / 1e-3) * 1e-3
     return RunArrays(machine.axis_names, machine.sample_time, ref, v, np.gradient(v, machine.sample_time, axis=0),
-                     measured, np.gradient(measured, machine.sample_time, axis=0), 0.1 * np.sin(w * t)[:, None] * np.ones(5),
+                     measured, np.gradient(measured, machine.sample_time, axis=0),
+                     0.1 * np.sin(w * t)[:, None] * np.ones(5),
                      tip, axis, tip_act, axis_act,
                      run_states=[{"node": "drive_plant", "state": "done", "steps": n, "machine": machine.name}])
 
