@@ -28,11 +28,11 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Mapping
 
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.core.feed.profile import FeedProfile
-from nurbs_cnc.io.atomic import write_text_atomic
+from nurbs_cnc.io.json_files import load_json, read_document, write_text_atomic
 
 FORMAT = "nurbs_cnc.feed_profile"
 VERSION = 1
@@ -148,28 +148,12 @@ class FeedDocument:
 
     @classmethod
     def from_json(cls, text: str | bytes) -> "FeedDocument":
-        def reject(constant: str) -> Any:
-            raise InputError(f"feed profile document: {constant} is not valid (NaN/inf are rejected)")
-
-        try:
-            data = json.loads(text, parse_constant=reject)
-        except json.JSONDecodeError as error:
-            raise InputError(f"feed profile document is not valid JSON: {error}") from None
-        return cls.from_dict(data)
+        return cls.from_dict(load_json(text, "feed profile document"))
 
     def to_file(self, path: str | os.PathLike) -> Path:
-        """Write atomically (see :func:`nurbs_cnc.io.atomic.write_text_atomic`)."""
+        """Write atomically (see :func:`nurbs_cnc.io.json_files.write_text_atomic`)."""
         return write_text_atomic(path, self.to_json())
 
     @classmethod
     def from_file(cls, path: str | os.PathLike) -> "FeedDocument":
-        try:
-            text = Path(path).read_text(encoding="utf-8")
-        except FileNotFoundError:
-            raise InputError(f"feed profile file {str(path)!r} does not exist") from None
-        except (OSError, UnicodeDecodeError) as error:
-            raise InputError(f"cannot read feed profile file {str(path)!r}: {error}") from None
-        try:
-            return cls.from_json(text)
-        except InputError as error:
-            raise InputError(f"{path}: {error}") from None
+        return read_document(path, "feed profile", cls.from_json)

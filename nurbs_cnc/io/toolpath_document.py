@@ -36,7 +36,7 @@ from nurbs_cnc.core.geometry.arclength import ArcLengthTable, arc_length
 from nurbs_cnc.core.geometry.basis import distinct_knots
 from nurbs_cnc.core.geometry.double_spline import DoubleSpline
 from nurbs_cnc.core.geometry.nurbs import NurbsCurve
-from nurbs_cnc.io.atomic import write_text_atomic
+from nurbs_cnc.io.json_files import load_json, read_document, write_text_atomic
 
 __all__ = ["FORMAT", "VERSION", "UNITS", "ToolpathDocument"]
 
@@ -281,28 +281,12 @@ class ToolpathDocument:
 
     @classmethod
     def from_json(cls, text: str | bytes) -> "ToolpathDocument":
-        def reject(constant):
-            raise InputError(f"toolpath document: {constant} is not valid (NaN/inf are rejected)")
-
-        try:
-            data = json.loads(text, parse_constant=reject)
-        except json.JSONDecodeError as error:
-            raise InputError(f"toolpath document is not valid JSON: {error}") from None
-        return cls.from_dict(data)
+        return cls.from_dict(load_json(text, "toolpath document"))
 
     def to_file(self, path: str | os.PathLike) -> Path:
-        """Write atomically (see :func:`nurbs_cnc.io.atomic.write_text_atomic`)."""
+        """Write atomically (see :func:`nurbs_cnc.io.json_files.write_text_atomic`)."""
         return write_text_atomic(path, self.to_json())
 
     @classmethod
     def from_file(cls, path: str | os.PathLike) -> "ToolpathDocument":
-        try:
-            text = Path(path).read_text(encoding="utf-8")
-        except FileNotFoundError:
-            raise InputError(f"toolpath file {str(path)!r} does not exist") from None
-        except (OSError, UnicodeDecodeError) as error:
-            raise InputError(f"cannot read toolpath file {str(path)!r}: {error}") from None
-        try:
-            return cls.from_json(text)
-        except InputError as error:
-            raise InputError(f"{path}: {error}") from None
+        return read_document(path, "toolpath", cls.from_json)

@@ -33,7 +33,7 @@ def test_round_trip_is_exact(document, tmp_path):
     assert raw["format"] == FORMAT and raw["version"] == VERSION and raw["units"] == {"length": "mm", "time": "s"}
     assert raw["duration"] == document.duration and raw["status"] == "ok"
     assert raw["schedule"]["plateaus"] >= 2 and raw["source"]["id"] == "gauss"
-    from nurbs_cnc.io.atomic import process_umask as _umask
+    from nurbs_cnc.io.json_files import process_umask as _umask
 
     assert stat.S_IMODE(os.stat(path).st_mode) == 0o666 & ~_umask()    # not mkstemp's 0600
 

@@ -1,11 +1,16 @@
-"""Atomic text files: a document is either written whole or not at all."""
+"""JSON document files: strict parsing (no NaN/inf), errors that name the file, atomic writes
+(a document is either written whole or not at all)."""
 from __future__ import annotations
 
+import json
 import os
 import tempfile
 from pathlib import Path
+from typing import Any, Callable, TypeVar
 
 from nurbs_cnc.core.errors import InputError
+
+T = TypeVar("T")
 
 
 def process_umask() -> int:
@@ -45,3 +50,28 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
             pass
         raise
     return target
+
+
+def load_json(text: str | bytes, what: str) -> Any:
+    """``json.loads`` that refuses NaN / Infinity (they are not JSON, and no document holds them)."""
+    def reject(constant: str) -> Any:
+        raise InputError(f"{what}: {constant} is not valid (NaN/inf are rejected)")
+
+    try:
+        return json.loads(text, parse_constant=reject)
+    except json.JSONDecodeError as error:
+        raise InputError(f"{what} is not valid JSON: {error}") from None
+
+
+def read_document(path: str | os.PathLike, what: str, parse: Callable[[str], T]) -> T:
+    """Read ``path`` and ``parse`` its text; every error names the file."""
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{what} file {str(path)!r} does not exist") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise InputError(f"cannot read {what} file {str(path)!r}: {error}") from None
+    try:
+        return parse(text)
+    except InputError as error:
+        raise InputError(f"{path}: {error}") from None
