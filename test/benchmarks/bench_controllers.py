@@ -160,7 +160,6 @@ def main(feed=40.0, accel=200.0):
         for k in range(count):
             plant.step(efforts[k])
 
-    phi, gamma = plant.phi, plant.gamma
     gn, gd = plant.dynamics.transfer_function(ts)
 
     def plant_peer(count):
