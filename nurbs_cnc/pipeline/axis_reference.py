@@ -68,6 +68,14 @@ class AxisReferenceStage:
         self._previous = None        # last IK row: continuity of branch and C
         self.done = False
 
+    def extend(self, n_samples: int) -> None:
+        """The run now has ``n_samples`` samples (a feed hold lengthened or ended an open run)."""
+        if self.done:
+            raise InputError("this run's axis references are already complete")
+        if n_samples < self._next_pose:
+            raise InputError(f"n_samples = {n_samples} is below the {self._next_pose} poses already received")
+        self.n_samples = int(n_samples)
+
     @property
     def next_pose(self) -> int:
         return self._next_pose

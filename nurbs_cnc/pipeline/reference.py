@@ -82,6 +82,13 @@ class ReferenceStage:
         self.n_samples = self.n_motion + int(round(settle_time / self.sample_time))
         self.has_orientation = self.spline.has_orientation
 
+    def replan(self, profile, n_samples: int) -> None:
+        """Use ``profile`` (a FeedProfile or a feed_hold.FeedTimeline that agrees with the old one
+        on every sample already sent) for the blocks still to come; the run now has
+        ``n_samples`` samples (feed hold / resume)."""
+        self.profile = profile
+        self.n_samples = int(n_samples)
+
     @property
     def n_blocks(self) -> int:
         return block_count(self.n_samples, self.block_size)

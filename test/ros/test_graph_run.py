@@ -182,6 +182,45 @@ def test_a_stalled_reference_stream_and_an_operator_stop_end_the_run(tmp_path):
     _no_process_left(outcome)
 
 
+def test_feed_hold_stops_on_the_path_and_resume_finishes_it(tmp_path):
+    from std_srvs.srv import SetBool
+
+    from nurbs_cnc.ros.launch.run import _Client
+
+    answers = []
+
+    def hold_and_resume(group):
+        client = _Client(int(os.environ["ROS_DOMAIN_ID"]))
+        try:
+            answers.append(client.call(SetBool, "/cnc/interpolator/feed_hold", SetBool.Request(data=True), 20.0))
+            client.spin(1.0)
+            deadline = time.monotonic() + 30.0
+            while True:
+                response = client.call(SetBool, "/cnc/interpolator/feed_hold", SetBool.Request(data=False), 20.0)
+                if response.success or time.monotonic() > deadline:
+                    answers.append(response)
+                    break
+                client.spin(0.2)
+        finally:
+            client.close()
+
+    document = spiral_document(turns=2.0, points=61)
+    outcome, bag, params_file = _run(tmp_path, "hold", document, SPIRAL_PARAMS, on_running=hold_and_resume,
+                                     single_process=True, realtime=True)
+    assert outcome.status == "done", outcome.summary()
+    assert [a.success for a in answers] == [True, True], [a.message for a in answers]
+    planned = _offline(document, params_file).series["time"].size
+    assert outcome.plant["steps"] > planned + 200                       # the stop, the rest, the restart
+    recorded = recorded_arrays(read_bag(bag), 1_000_000, 5)
+    C = recorded["tool_reference"]
+    speed = np.linalg.norm(np.diff(C, axis=0), axis=1) / 1e-3
+    resting = np.flatnonzero(speed < 1e-9)
+    inner = resting[(resting > 100) & (resting < C.shape[0] - 150)]    # not the start nor the settle tail
+    assert inner.size > 200 and speed.max() < 250.0
+    end = document.spline().position(document.domain[1])
+    assert np.linalg.norm(C[-1] - end) < 1e-9                           # the path is finished after the resume
+
+
 def test_a_program_the_machine_cannot_run_fails_fast_with_the_reason(tmp_path, capsys):
     from nurbs_cnc.cli.main import main
 

@@ -97,6 +97,10 @@ class DrivePlant(Node):
         if node == "interpolator" and what in ("running", "done") and state.get("run", 0) > self.run \
                 and self.state in ("idle", "done", "estop"):
             self._arm(int(state["run"]), int(state["steps"]))
+        elif node == "interpolator" and what == "running" and state.get("run") == self.run \
+                and self.state in ("armed", "running") and int(state["steps"]) != self.steps:
+            self.steps = int(state["steps"])                 # a feed hold opened or closed the run
+            self.tool.n_samples = self.steps
         elif what == "fault" and state.get("run") == self.run and self.state in ("armed", "running"):
             self._estop(f"{node}: {state.get('reason', 'fault')}", culprit=node)
 

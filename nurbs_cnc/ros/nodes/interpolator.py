@@ -4,10 +4,17 @@ Subscribes ``toolpath`` and ``feed_profile`` (latched; paired by the toolpath di
 ``/clock``. Service ``~/cycle_start`` (Trigger) starts a run: ``run_state`` goes to running with
 the run's sample count N, and ``tool_reference`` (geometry_msgs/PoseStamped, stamp t_k = k Ts,
 position = tool tip [mm], orientation z-axis = tool axis) is published in aligned blocks of the
-ReferenceStage while k < clock + lookahead. ``~/feed_hold`` (SetBool) is not implemented: it
-answers success=false (see README).
+ReferenceStage while k < clock + lookahead.
 
-Parameters: machine (for Ts), settle_time [s], lookahead (samples ahead of /clock).
+``~/feed_hold`` (SetBool): true stops the tool along the path - from the first sample not yet
+sent, at the next instant of zero tangential acceleration, a limited-jerk stop with the
+gentlest transition bounds the schedule used (so the drives can follow it) - and the run
+becomes open-ended (``run_state`` steps = OPEN_STEPS, hold = holding / held) while the tool
+rests; false re-plans the rest of the path from rest with the feed core and publishes the new
+N. See nurbs_cnc.pipeline.feed_hold.
+
+Parameters: machine (for Ts), settle_time [s], lookahead (samples ahead of /clock), branch (for
+the re-plan's constraint curve).
 """
 from __future__ import annotations
 
@@ -23,7 +30,9 @@ from nurbs_cnc.ros.diagnostics import ERROR, OK, Diagnostics
 from nurbs_cnc.ros.nodes import common
 from nurbs_cnc.ros.params import Param, declare
 
-PARAMS = common.run_params("machine", "settle_time") + (
+OPEN_STEPS = 2**31 - 1          # the sample count of a held (open-ended) run
+
+PARAMS = common.run_params("machine", "settle_time", "branch") + (
     Param("lookahead", 300, "samples the reference runs ahead of /clock", 1, 100000),
     common.EXECUTOR,
 )
@@ -52,6 +61,8 @@ class Interpolator(Node):
         self.next_block = 0
         self.clock_k = 0
         self.running = False
+        self.hold = None                # None | HoldPlan of the current hold
+        self.curve = None               # constraint curve for re-plans (computed in a thread)
         self._msg = PoseStamped()
         self._msg.header.frame_id = "workpiece"
         self._state("idle")
@@ -91,6 +102,8 @@ class Interpolator(Node):
         check_lengths(self.feed.profile, fcp)
         self.stage = ReferenceStage(self.toolpath, fcp, self.feed.profile, self.machine.sample_time,
                                     settle_time=self.get_parameter("settle_time").value)
+        self.settle_samples = self.stage.n_samples - self.stage.n_motion
+        self.curve = None
         self._state("ready", steps=self.stage.n_samples, toolpath=self.toolpath_digest,
                     duration_s=self.feed.profile.duration)
 
@@ -103,18 +116,84 @@ class Interpolator(Node):
         elif self.reference_pub.get_subscription_count() == 0:
             response.success, response.message = False, "nobody subscribes tool_reference (inverse_kinematics?)"
         else:
+            from nurbs_cnc.pipeline.feed_hold import FeedTimeline
+
             self.run += 1
-            self.next_block, self.clock_k, self.running = 0, 0, True
+            self.next_block, self.clock_k, self.running, self.hold = 0, 0, True, None
+            self.timeline = FeedTimeline.of(self.feed.profile)
+            self.stage.replan(self.feed.profile, self.stage.n_motion + self.settle_samples)  # a held run's reset
             self._state("running", steps=self.stage.n_samples, toolpath=self.toolpath_digest)
             self._produce()
             response.success, response.message = True, f"run {self.run}: {self.stage.n_samples} samples"
         return response
 
     def _on_feed_hold(self, request, response):
-        response.success = False
-        response.message = ("feed hold is not implemented: the reference is planned ahead in blocks and a "
-                            "jerk-limited stop and re-plan from rest are not built yet; use drive_plant/emergency_stop")
+        try:
+            response.success, response.message = (self._hold() if request.data else self._resume())
+        except NurbsCncError as error:
+            response.success, response.message = False, f"feed hold failed: {error}"
         return response
+
+    def _next_time(self) -> float:
+        """Time of the first sample not sent yet: a re-plan starts there."""
+        return self.next_block * self.stage.block_size * self.machine.sample_time
+
+    def _hold(self) -> tuple[bool, str]:
+        from nurbs_cnc.pipeline.feed_hold import plan_hold
+
+        if not self.running:
+            return False, "no run is producing references (the last ones of a run are sent already)"
+        if self.hold is not None:
+            return False, "the feed is already held"
+        schedule = self.feed.schedule or {}
+        limits = self.feed.limits or {}
+        A = schedule.get("min_transition_A") or limits.get("A_max")
+        J = schedule.get("min_transition_J") or limits.get("J_max")
+        plan = plan_hold(self.timeline, self._next_time(), float(A), float(J), self.feed.profile.shape)
+        if plan.timeline is None:
+            return False, plan.reason
+        self.hold, self.timeline = plan, plan.timeline
+        self.stage.replan(plan.timeline, OPEN_STEPS)
+        self._start_curve()
+        self._state("running", steps=OPEN_STEPS, toolpath=self.toolpath_digest, hold="holding",
+                    s_stop=plan.s_stop, t_stop=plan.t_stop)
+        self.diagnostics.publish(OK, "feed_hold", f"feed hold: stopping from t = {plan.t_start:.3f} s, at rest "
+                                 f"from t = {plan.t_stop:.3f} s at s = {plan.s_stop:.3f} mm")
+        return True, f"stopping at s = {plan.s_stop:.6g} mm, at rest from t = {plan.t_stop:.6g} s"
+
+    def _start_curve(self) -> None:
+        import threading
+
+        from nurbs_cnc.core.feed import FeedLimits
+        from nurbs_cnc.core.feed.schedule import toolpath_constraint_curve
+
+        if self.curve is not None:
+            return
+        limits = dict(self.feed.limits or {})
+        limits["scales"] = tuple(limits.get("scales", (1.0,)))
+
+        def compute():
+            self.curve = toolpath_constraint_curve(self.toolpath, self.machine, FeedLimits(**limits),
+                                                   branch=self.get_parameter("branch").value)
+
+        threading.Thread(target=compute, name="constraint-curve", daemon=True).start()
+
+    def _resume(self) -> tuple[bool, str]:
+        from nurbs_cnc.pipeline.feed_hold import plan_resume, sample_count
+
+        if self.hold is None:
+            return False, "the feed is not held"
+        if self.curve is None:
+            return False, "the re-plan is still being prepared; try again in a moment"
+        plan = plan_resume(self.timeline, self._next_time(), self.curve, self.hold.s_stop, self.feed.profile.shape)
+        if plan.timeline is None:
+            return False, plan.reason
+        self.hold, self.timeline = None, plan.timeline
+        n = sample_count(plan.timeline, self.machine.sample_time, self.settle_samples)
+        self.stage.replan(plan.timeline, n)
+        self._state("running", steps=n, toolpath=self.toolpath_digest, hold="resumed")
+        self.diagnostics.publish(OK, "feed_hold", f"resumed at t = {plan.t_start:.3f} s: {n} samples in all")
+        return True, f"resumed: the run now has {n} samples"
 
     def _on_clock(self, msg: Clock) -> None:
         if self.running:
@@ -135,6 +214,8 @@ class Interpolator(Node):
                 o.x, o.y, o.z, o.w = q
                 pub.publish(msg)
             self.next_block += 1
+        if self.hold is not None or self.next_block < stage.n_blocks:
+            return
         if self.next_block >= stage.n_blocks:
             self.running = False
             self._state("done", steps=stage.n_samples, toolpath=self.toolpath_digest)

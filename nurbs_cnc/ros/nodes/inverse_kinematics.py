@@ -57,6 +57,11 @@ class InverseKinematics(Node):
         if state.get("node") != "interpolator" or state.get("state") not in ("running", "done"):
             return
         run = int(state.get("run", 0))
+        if run == self.run and self.stage is not None and not self.stage.done \
+                and int(state["steps"]) != self.stage.n_samples:
+            self.stage.extend(int(state["steps"]))         # a feed hold opened or closed the run
+            self._flush()
+            return
         if run <= self.run:
             return
         self.run, self.faulted = run, False
