@@ -190,10 +190,12 @@ def test_feed_hold_stops_on_the_path_and_resume_finishes_it(tmp_path):
     answers = []
 
     def hold_and_resume(group):
+        started = time.monotonic()                  # real-time mode: simulated time ~ wall time from here
         client = _Client(int(os.environ["ROS_DOMAIN_ID"]))
         try:
             answers.append(client.call(SetBool, "/cnc/interpolator/feed_hold", SetBool.Request(data=True), 20.0))
-            client.spin(1.0)
+            at_rest = float(answers[0].message.rsplit("t = ", 1)[1].split()[0]) if answers[0].success else 0.0
+            client.spin(max(0.0, at_rest + 0.8 - (time.monotonic() - started)))   # rest ~0.5 s past the look-ahead
             deadline = time.monotonic() + 30.0
             while True:
                 response = client.call(SetBool, "/cnc/interpolator/feed_hold", SetBool.Request(data=False), 20.0)
@@ -216,7 +218,7 @@ def test_feed_hold_stops_on_the_path_and_resume_finishes_it(tmp_path):
     speed = np.linalg.norm(np.diff(C, axis=0), axis=1) / 1e-3
     resting = np.flatnonzero(speed < 1e-9)
     inner = resting[(resting > 100) & (resting < C.shape[0] - 150)]    # not the start nor the settle tail
-    assert inner.size > 200 and speed.max() < 250.0
+    assert inner.size > 300 and speed.max() < 250.0
     end = document.spline().position(document.domain[1])
     assert np.linalg.norm(C[-1] - end) < 1e-9                           # the path is finished after the resume
 

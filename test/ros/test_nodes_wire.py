@@ -42,3 +42,22 @@ def test_effort_layouts_identify_their_axis(axis):
     assert [a for a, layout in layouts.items() if layout.matches(raw)] == [axis]
     assert layouts[axis].values(raw, 2) == (-3.25,)
     assert list(deserialize_message(raw, JointState).name) == [axis]
+
+
+def test_pose_layout_round_trips_through_rclpy_and_rosbags():
+    from geometry_msgs.msg import PoseStamped
+
+    from nurbs_cnc.ros.nodes.wire import PoseStampedLayout
+
+    layout = PoseStampedLayout("workpiece")
+    pose = (1.25, -2.5, 188.49555921538757, 0.1, -0.2, 0.0, 0.9746794344808963)
+    raw = layout.encode(4, 999_000_000, pose)
+    msg = deserialize_message(raw, PoseStamped)
+    assert msg.header.frame_id == "workpiece" and (msg.header.stamp.sec, msg.header.stamp.nanosec) == (4, 999_000_000)
+    assert (msg.pose.position.z, msg.pose.orientation.w) == (pose[2], pose[6])
+    other = get_typestore(Stores.ROS2_JAZZY).deserialize_cdr(raw, "geometry_msgs/msg/PoseStamped")
+    assert other.pose.orientation.x == 0.1
+    plain = serialize_message(msg)
+    assert layout.matches(plain) and layout.pose(plain) == pose and layout.stamp(plain) == (4, 999_000_000)
+    msg.header.frame_id = "map"
+    assert not layout.matches(serialize_message(msg))

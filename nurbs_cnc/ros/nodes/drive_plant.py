@@ -34,6 +34,7 @@ from std_msgs.msg import String
 from std_srvs.srv import SetBool
 from trajectory_msgs.msg import JointTrajectory
 
+from nurbs_cnc.core.kinematics.quaternion import quaternion_from_axis
 from nurbs_cnc.ros import convert, qos
 from nurbs_cnc.ros.diagnostics import ERROR, OK, WARN, Diagnostics
 from nurbs_cnc.ros.nodes import common, wire
@@ -81,8 +82,7 @@ class DrivePlant(Node):
         self.joint_layout = wire.JointStateLayout(self.axes)
         self.effort_layouts = [(a, wire.JointStateLayout([a], (0, 0, 1))) for a in self.axes]
         self.clock_msg = Clock()
-        self.tool_msg = PoseStamped()
-        self.tool_msg.header.frame_id = "workpiece"
+        self.tool_layout = wire.PoseStampedLayout("workpiece")
         self._publish_state()
 
     # -- run state ------------------------------------------------------------------------------
@@ -209,11 +209,10 @@ class DrivePlant(Node):
         self._publish_step()
 
     def _publish_tool(self, k0, tips, axes) -> None:
-        msg = self.tool_msg
+        encode = self.tool_layout.encode
         for i, (p, a) in enumerate(zip(tips.tolist(), axes.tolist())):
-            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod((k0 + i) * self.ts_ns, convert.NANOSECONDS)
-            convert.set_pose(msg.pose, p, a)
-            self.tool_pub.publish(msg)
+            sec, nsec = divmod((k0 + i) * self.ts_ns, convert.NANOSECONDS)
+            self.tool_pub.publish(encode(sec, nsec, (*p, *quaternion_from_axis(*a))))
 
     def _summary(self) -> dict:
         wall = time.monotonic() - self.started

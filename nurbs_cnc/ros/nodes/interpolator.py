@@ -27,7 +27,7 @@ from std_srvs.srv import SetBool, Trigger
 from nurbs_cnc.core.errors import NurbsCncError
 from nurbs_cnc.ros import convert, qos
 from nurbs_cnc.ros.diagnostics import ERROR, OK, Diagnostics
-from nurbs_cnc.ros.nodes import common
+from nurbs_cnc.ros.nodes import common, wire
 from nurbs_cnc.ros.params import Param, declare
 
 OPEN_STEPS = 2**31 - 1          # the sample count of a held (open-ended) run
@@ -63,8 +63,7 @@ class Interpolator(Node):
         self.running = False
         self.hold = None                # None | HoldPlan of the current hold
         self.curve = None               # constraint curve for re-plans (computed in a thread)
-        self._msg = PoseStamped()
-        self._msg.header.frame_id = "workpiece"
+        self._layout = wire.PoseStampedLayout("workpiece")
         self._state("idle")
 
     # -- documents ------------------------------------------------------------------------------
@@ -202,17 +201,12 @@ class Interpolator(Node):
 
     def _produce(self) -> None:
         stage, lookahead = self.stage, self.get_parameter("lookahead").value
-        msg, pub, ts_ns = self._msg, self.reference_pub, self.ts_ns
-        header, pose = msg.header, msg.pose
+        pub, ts_ns, encode = self.reference_pub, self.ts_ns, self._layout.encode
         while self.next_block < stage.n_blocks and self.next_block * stage.block_size < self.clock_k + lookahead:
             block = stage.block(self.next_block)
             for i, (p, q) in enumerate(zip(block.position.tolist(), block.quaternion.tolist())):
-                t = (block.k0 + i) * ts_ns
-                header.stamp.sec, header.stamp.nanosec = divmod(t, convert.NANOSECONDS)
-                pose.position.x, pose.position.y, pose.position.z = p
-                o = pose.orientation
-                o.x, o.y, o.z, o.w = q
-                pub.publish(msg)
+                sec, nsec = divmod((block.k0 + i) * ts_ns, convert.NANOSECONDS)
+                pub.publish(encode(sec, nsec, p + q))          # pre-serialized PoseStamped (wire.py)
             self.next_block += 1
         if self.hold is not None or self.next_block < stage.n_blocks:
             return

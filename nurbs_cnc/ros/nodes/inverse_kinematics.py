@@ -22,7 +22,7 @@ from nurbs_cnc.core.errors import NurbsCncError
 from nurbs_cnc.core.kinematics.quaternion import axis_from_quaternion
 from nurbs_cnc.ros import convert, qos
 from nurbs_cnc.ros.diagnostics import ERROR, Diagnostics
-from nurbs_cnc.ros.nodes import common
+from nurbs_cnc.ros.nodes import common, wire
 from nurbs_cnc.ros.params import declare
 
 PARAMS = common.run_params("machine", "branch", "check_strokes") + (common.EXECUTOR,)
@@ -43,7 +43,8 @@ class InverseKinematics(Node):
         self.diagnostics = Diagnostics(self)
         self.publisher = self.create_publisher(JointTrajectory, common.AXIS_REFERENCE, qos.STREAM)
         self.state_pub = self.create_publisher(String, common.RUN_STATE, qos.LATCHED)
-        self.create_subscription(PoseStamped, common.TOOL_REFERENCE, self._on_pose, qos.STREAM)
+        self._layout = wire.PoseStampedLayout("workpiece")
+        self.create_subscription(PoseStamped, common.TOOL_REFERENCE, self._on_pose, qos.STREAM, raw=True)
         self.create_subscription(String, common.RUN_STATE, self._on_state, common.RUN_STATE_SUBSCRIPTION)
         self.run = 0
         self.stage = None
@@ -69,12 +70,20 @@ class InverseKinematics(Node):
                                         branch=self.params["branch"], check_strokes=self.params["check_strokes"])
         self._flush()                           # poses of this run may already be here
 
-    def _on_pose(self, msg: PoseStamped) -> None:
-        k = convert.stamp_ns(msg.header.stamp) // self.ts_ns
-        p, o = msg.pose.position, msg.pose.orientation
+    def _on_pose(self, raw: bytes) -> None:
+        layout = self._layout
+        if layout.matches(raw):
+            sec, nsec = layout.stamp(raw)
+            pose = layout.pose(raw)
+        else:
+            msg = wire.decode(raw, PoseStamped)
+            sec, nsec = msg.header.stamp.sec, msg.header.stamp.nanosec
+            p, o = msg.pose.position, msg.pose.orientation
+            pose = (p.x, p.y, p.z, o.x, o.y, o.z, o.w)
+        k = (sec * convert.NANOSECONDS + nsec) // self.ts_ns
         if k == 0 and self.stage is not None and self.stage.next_pose > 0:
             self.poses.clear()                 # a new run's first sample before its run_state
-        self.poses[k] = ((p.x, p.y, p.z), (o.x, o.y, o.z, o.w))
+        self.poses[k] = (pose[:3], pose[3:])
         self._flush()
 
     def _flush(self) -> None:

@@ -1,4 +1,4 @@
-"""Fixed-layout CDR for the two per-step messages of the lockstep (joint_states, axis_effort).
+"""Fixed-layout CDR for the per-step messages (joint_states, axis_effort, tool_reference, tool_state).
 
 Per step and axis the graph exchanges one sensor_msgs/JointState each way; building and parsing
 them as rclpy message objects costs more than the controller step itself. Their layout never
@@ -79,6 +79,48 @@ class JointStateLayout:
         return self.formats[array].unpack_from(raw, self.offsets[array])
 
 
-def decode(raw: bytes) -> JointState:
+def decode(raw: bytes, msg_type=JointState):
     """The ordinary path for a message that does not match a layout."""
-    return deserialize_message(raw, JointState)
+    return deserialize_message(raw, msg_type)
+
+
+class PoseStampedLayout:
+    """CDR offsets of a geometry_msgs/PoseStamped with a fixed frame_id: the stamp and the seven
+    doubles position (x, y, z), orientation (x, y, z, w), which CDR stores contiguously."""
+
+    _POSE = struct.Struct("<7d")
+
+    def __init__(self, frame_id: str = ""):
+        from geometry_msgs.msg import PoseStamped
+
+        self.frame_id = frame_id
+        msg = PoseStamped()
+        msg.header.frame_id = frame_id
+        msg.header.stamp.sec, msg.header.stamp.nanosec = _SEC_MARK, _NSEC_MARK
+        p, o = msg.pose.position, msg.pose.orientation
+        p.x, p.y, p.z, o.x, o.y, o.z, o.w = (_marker(0, i) for i in range(7))
+        raw = serialize_message(msg)
+        if raw[:2] != b"\x00\x01":
+            raise RuntimeError("rclpy did not serialize little-endian CDR")
+        self.stamp_offset = raw.index(_STAMP.pack(_SEC_MARK, _NSEC_MARK))
+        self.pose_offset = raw.index(struct.pack("<d", _marker(0, 0)))
+        self.template = raw[:self.pose_offset + 56]
+        encoded = frame_id.encode()
+        self._frame = (self.stamp_offset + 8, struct.pack("<I", len(encoded) + 1) + encoded + b"\x00")
+
+    def encode(self, sec: int, nanosec: int, pose) -> bytes:
+        """``pose`` = (px, py, pz, qx, qy, qz, qw)."""
+        buf = bytearray(self.template)
+        _STAMP.pack_into(buf, self.stamp_offset, sec, nanosec)
+        self._POSE.pack_into(buf, self.pose_offset, *pose)
+        return bytes(buf)
+
+    def matches(self, raw: bytes) -> bool:
+        at, frame = self._frame
+        return len(raw) == len(self.template) and raw[1] == 1 and raw[at:at + len(frame)] == frame
+
+    def stamp(self, raw: bytes) -> tuple[int, int]:
+        return _STAMP.unpack_from(raw, self.stamp_offset)
+
+    def pose(self, raw: bytes) -> tuple:
+        return self._POSE.unpack_from(raw, self.pose_offset)
