@@ -14,6 +14,7 @@ from __future__ import annotations
 from nurbs_cnc.pipeline.axis_reference import AxisReferenceChunk, AxisReferenceStage
 from nurbs_cnc.pipeline.blocks import BLOCK, block_count, block_span
 from nurbs_cnc.pipeline.config import RunConfig
+from nurbs_cnc.pipeline.feed_hold import FeedTimeline, HoldPlan, plan_hold, plan_resume
 from nurbs_cnc.pipeline.offline import OfflineResult, run_offline
 from nurbs_cnc.pipeline.plant import JointSample, PlantStage, ToolStateStage
 from nurbs_cnc.pipeline.program import RunProgram, prepare_program, schedule_feed
@@ -21,7 +22,8 @@ from nurbs_cnc.pipeline.reference import ReferenceBlock, ReferenceStage, transpo
 from nurbs_cnc.pipeline.servo import ServoStage
 
 __all__ = [
-    "AxisReferenceChunk", "AxisReferenceStage", "BLOCK", "JointSample", "OfflineResult", "PlantStage",
+    "AxisReferenceChunk", "AxisReferenceStage", "BLOCK", "FeedTimeline", "HoldPlan", "JointSample", "OfflineResult",
+    "PlantStage", "plan_hold", "plan_resume",
     "ReferenceBlock", "ReferenceStage", "RunConfig", "RunProgram", "ServoStage", "ToolStateStage",
     "block_count", "block_span", "prepare_program", "run_offline", "schedule_feed", "transport_poses",
 ]
