@@ -1,4 +1,6 @@
 # The fan on the linear-motor X-Y table (Sec. 4.7, Table 4.3 plant, loop shaping at 10 Hz).
+# nurbs-cnc run --program fan_toolpath --params-file config/params/fan_xy.yaml [--bag DIR]
+# nurbs-cnc simulate fan_toolpath --params-file config/params/fan_xy.yaml -o DIR
 /**:
   ros__parameters:
     machine: xy_table

@@ -1,5 +1,6 @@
 # The thesis' 5-axis spiral (Sec. 4.7, Eq. 4.96) on the table-tilting A/C machine.
 # Used by `nurbs-cnc demo`, `nurbs-cnc simulate --params-file` and the nodes (--ros-args --params-file).
+# nurbs-cnc run --program spiral --params-file config/params/spiral_5axis.yaml [--bag DIR] (what `demo` runs)
 /**:
   ros__parameters:
     machine: five_axis_trt
