@@ -7,7 +7,15 @@ PACKAGE = "nurbs_cnc"
 
 # ROS executables (lib/nurbs_cnc/<name>, found by `ros2 run nurbs_cnc <name>`); the nurbs-cnc CLI
 # goes to bin/. Each node is a thin rclpy wrapper in nurbs_cnc/ros/nodes.
-NODES = {}
+NODES = {
+    "fitter": "nurbs_cnc.ros.nodes.fitter:main",
+    "feed_scheduler": "nurbs_cnc.ros.nodes.feed_scheduler:main",
+    "interpolator": "nurbs_cnc.ros.nodes.interpolator:main",
+    "inverse_kinematics": "nurbs_cnc.ros.nodes.inverse_kinematics:main",
+    "servo_controller": "nurbs_cnc.ros.nodes.servo_controller:main",
+    "drive_plant": "nurbs_cnc.ros.nodes.drive_plant:main",
+    "bag_recorder": "nurbs_cnc.ros.nodes.bag_recorder:main",
+}
 
 setup(
     name=PACKAGE,
