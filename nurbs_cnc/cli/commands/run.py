@@ -26,7 +26,9 @@ def register(subparsers) -> None:
 
 def add_graph_arguments(parser) -> None:
     add_run_arguments(parser)
-    parser.add_argument("--bag", default=None, help="record the run to this bag directory (MCAP)")
+    parser.add_argument("--bag", default=None, help="record the run to this bag directory (MCAP); must not exist")
+    parser.add_argument("--report", default=None, metavar="DIR",
+                        help="after the run, write its report (metrics, plots, summary.md) here; needs --bag")
     parser.add_argument("--realtime", action="store_true", help="pace the plant to the wall clock")
     parser.add_argument("--single-process", action="store_true", help="all nodes in one process")
     parser.add_argument("--log-dir", default=None, help="node logs (default: a temporary directory)")
@@ -42,13 +44,39 @@ def parameters(args) -> dict:
     return out
 
 
+def check_outputs(args) -> None:
+    """Refuse unusable outputs before any process starts (the recorder would only fail later)."""
+    from pathlib import Path
+
+    from nurbs_cnc.core.errors import InputError
+
+    if args.report and not args.bag:
+        raise InputError("--report needs --bag: the report is computed from the recorded run")
+    if args.bag and Path(args.bag).exists() and (not Path(args.bag).is_dir() or any(Path(args.bag).iterdir())):
+        raise InputError(f"bag output {args.bag} already exists; choose another --bag or remove it")
+
+
 def handler(args) -> int:
     from nurbs_cnc.ros.launch.run import RunRequest, run_graph
 
+    check_outputs(args)
     outcome = run_graph(RunRequest(machine=args.machine, program=args.program, params_file=args.params_file,
                                    parameters=parameters(args), bag=args.bag, realtime=args.realtime,
                                    single_process=args.single_process, log_dir=args.log_dir))
-    return report(outcome, args.json)
+    code = report(outcome, args.json)
+    write_run_report(outcome, args)
+    return code
+
+
+def write_run_report(outcome, args) -> None:
+    """The bag report of a run that recorded something (also after an emergency stop)."""
+    if not (args.report and outcome.bag and outcome.status in ("done", "estop")):
+        return
+    from nurbs_cnc.analysis.report import ReportOptions, bag_report
+
+    result = bag_report(ReportOptions(bag=outcome.bag, output=args.report))
+    if not args.json:
+        print(result.summary())
 
 
 def report(outcome, as_json: bool) -> int:

@@ -50,6 +50,8 @@ def register(subparsers) -> None:
     parser.add_argument("toolpath", help="toolpath JSON document, built-in example name, or CL file")
     add_run_arguments(parser)
     parser.add_argument("-o", "--output", required=True, help="directory for timeseries.npz and metrics.json")
+    parser.add_argument("--report", default=None, metavar="DIR",
+                        help="also write the run report (metrics, plots, summary.md) here, as `bag report` does")
     parser.add_argument("--json", action="store_true", help="print the metrics as JSON")
     parser.set_defaults(func=_handler)
 
@@ -64,6 +66,14 @@ def _handler(args) -> int:
     result = run_offline(program, config)
     npz, summary = result.save(args.output)
     m = result.metrics
+    if args.report:
+        from nurbs_cnc.analysis.data import RunData
+        from nurbs_cnc.analysis.report import write_report
+
+        written = write_report(RunData.from_offline(result, program), args.report,
+                               title=f"{toolpath.source.get('id')} (offline)")
+        if not args.json:
+            print(written.summary())
     if args.json:
         json.dump(m, sys.stdout, indent=2, default=str)
         sys.stdout.write("\n")
@@ -78,6 +88,8 @@ def _handler(args) -> int:
         print(f"  contour error (Eq. 4.95) max {m['contour_error_eq_4_95_mm_max'] * 1e3:.3f} um")
     over = [f"{a}.{kind} x{v[kind]['ratio']:.2f}" for a, v in m["limits_actual"].items()
             for kind in ("velocity", "acceleration", "jerk") if v[kind]["ratio"] > 1.0]
+    over += [f"{a}.stroke ({v['stroke_samples_out']} samples out)" for a, v in m["limits_actual"].items()
+             if v.get("stroke_samples_out")]
     print("  limit violations of the actual motion: " + (", ".join(over) if over else "none"))
     print(f"  final tool tip error {m['final_tool_tip_error_mm'] * 1e3:.3f} um")
     print(f"wrote {npz} and {summary}")
