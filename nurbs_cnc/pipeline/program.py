@@ -6,7 +6,6 @@ The graph does the same steps in its nodes (fitter: FCP attached to the document
 """
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 from nurbs_cnc.core.errors import InputError
@@ -40,16 +39,13 @@ def feed_correction_of(toolpath: ToolpathDocument) -> FeedCorrectionPolynomial:
 
 def attach_feed_correction(toolpath: ToolpathDocument, eps_mse: float = 1e-12,
                            arc_length_eps: float | None = None) -> ToolpathDocument:
-    """The document with its arc-length table and FCP section (kept when already present)."""
-    from nurbs_cnc.core.interpolation.fcp_fit import fit_feed_correction
+    """The run's policy over the interpolation core's one call: a missing arc-length table is
+    computed (at ``arc_length_eps``, default min(eps_MSE, 1e-8)) and an FCP already in the
+    document is kept, so the graph and the offline chain start from the same document."""
+    from nurbs_cnc.core.interpolation.fcp_fit import attach_feed_correction as attach
 
-    doc = toolpath
-    if doc.arc_length is None:
-        doc = doc.with_arc_length(arc_length_eps if arc_length_eps is not None else min(eps_mse, 1e-8))
-    if doc.feed_correction is None:
-        fcp = fit_feed_correction(doc.spline().tool_tip, doc.arc_length, eps_mse)
-        doc = dataclasses.replace(doc, feed_correction=fcp.to_dict())
-    return doc
+    return attach(toolpath, eps_mse, keep_existing=True,
+                  arc_length_eps=arc_length_eps if arc_length_eps is not None else min(eps_mse, 1e-8))
 
 
 def feed_limits(machine: Machine, config: RunConfig) -> FeedLimits:

@@ -233,15 +233,22 @@ def fit_feed_correction(curve, arc_table, eps_mse: float = 1e-12) -> FeedCorrect
     return fcp
 
 
-def attach_feed_correction(document, eps_mse: float = 1e-12):
+def attach_feed_correction(document, eps_mse: float = 1e-12, *, arc_length_eps: float | None = None,
+                           keep_existing: bool = False):
     """A copy of a toolpath document with its ``feed_correction`` section fitted (one call).
 
     ``document`` is a :class:`~nurbs_cnc.io.toolpath_document.ToolpathDocument` (any frozen
-    dataclass with ``spline()``, ``arc_length`` and ``feed_correction`` works); its arc-length table
-    must be present - compute it with ``document.with_arc_length(eps_S)`` first (the thesis uses
-    eps_S = eps_MSE = 1e-12).
+    dataclass with ``spline()``, ``arc_length``, ``feed_correction`` and ``with_arc_length`` works).
+    Its arc-length table must be present unless ``arc_length_eps`` is given, in which case a missing
+    table is computed at that eps_S first (the thesis uses eps_S = eps_MSE = 1e-12).
+    ``keep_existing``: leave a document that already has a feed_correction section as it is.
     """
+    if keep_existing and getattr(document, "feed_correction", None) is not None:
+        return document
     table = getattr(document, "arc_length", None)
+    if table is None and arc_length_eps is not None:
+        document = document.with_arc_length(arc_length_eps)
+        table = document.arc_length
     if table is None:
         raise InputError("the toolpath document has no arc_length table (u_i, s_i) to fit the feed correction "
                          "polynomial to; add it first (ToolpathDocument.with_arc_length(eps))")

@@ -124,6 +124,11 @@ def test_from_document_uses_the_feed_correction_section(spiral_toolpath):
         Interpolator.from_document(bare, "natural")
     with pytest.raises(InputError, match="no arc_length table"):
         attach_feed_correction(bare)
+    computed = attach_feed_correction(bare, 1e-12, arc_length_eps=table.eps)
+    assert np.array_equal(computed.arc_length.s, table.s)
+    assert computed.feed_correction == fitted.feed_correction
+    assert attach_feed_correction(computed, 1e-8, keep_existing=True) is computed
+    assert attach_feed_correction(computed, 1e-8).feed_correction != computed.feed_correction
 
 
 def test_bad_inputs_are_named(fan_toolpath, fan_fcp):
