@@ -8,8 +8,8 @@ radius R = 128.6 mm opening to +x from a pivot at (0, R/2), traced as
     inward hook crossing the fan's axis at r = 0.12 R, then the mirror image: turn 3, arc, turn 4,
     upper edge back towards the pivot.
 
-Points gather towards the four turns (sine / cosine spacing per piece): 45 points per half, the
-middle one shared, 89 in all, z = 0. The first half (points 0..44) scaled to 370 mm wide is the
+Points gather towards the four turns and the axis crossing (sine / cosine spacing per piece): 45
+points per half, the middle one shared, 89 in all, z = 0. The first half (points 0..44) scaled to 370 mm wide is the
 45-point, 370 x 185 mm path of the thesis' fit study (``fan_half``).
 
 Fit: quintic, e_max = 0.02 mm (no chord or orientation tolerance: the arc's chords deviate from
@@ -50,7 +50,7 @@ def _half() -> np.ndarray:
     s = 0.5 * (1 - np.cos(np.pi * np.arange(n_arc) / n_arc))  # dense at turns 1 and 2
     th = a1 + (a2 - a1) * s
     arc = R * np.column_stack([np.cos(th), np.sin(th)])
-    s = 1 - np.cos(0.5 * np.pi * np.arange(n_hook + 1) / n_hook)  # dense after turn 2
+    s = 0.5 * (1 - np.cos(np.pi * np.arange(n_hook + 1) / n_hook))  # dense after turn 2 and at the axis
     start = R * np.array([np.cos(a2), np.sin(a2)])
     end = np.array([0.12 * R, 0.0])  # crosses the fan's axis upwards
     hook = _bezier(np.array([start, start - 0.48 * start, end - [0.0, 0.064 * R], end]), s)

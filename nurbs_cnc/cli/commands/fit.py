@@ -29,7 +29,7 @@ def register(subparsers) -> None:
                         ".nc/.gcode (G00/G01 with I J K or A C)")
     parser.add_argument("-o", "--output", metavar="FILE", required=True, help="toolpath document to write (JSON)")
     parser.add_argument("--format", choices=("csv", "apt", "gcode"), default=None,
-                        help="CL format (default: from the extension or the content)")
+                        help="CL format; None: from the extension or the content")
     parser.add_argument("--units", choices=("mm", "inch"), default=None, help="units of a CSV file without a units comment")
     parser.add_argument("--machine", default="five_axis_trt", help="machine whose kinematics convert G-code A/C words")
     fit = parser.add_argument_group("fit (thesis Sec. 3.4)")
@@ -45,11 +45,11 @@ def register(subparsers) -> None:
     fit.add_argument("--alpha", type=float, default=1.0e-8,
                      help="jerk weight (Eq. 3.66); scale-dependent: int |C_uuu|^2 du grows with the path length")
     fit.add_argument("--max-control-points", type=int, default=None, metavar="N",
-                     help="cap on the control points (default: the number of points)")
+                     help="cap on the control points; None: the number of points")
     fit.add_argument("--initial-control-points", type=int, default=None, metavar="N",
-                     help="start count (default floor((M+1)/20) + 1)")
+                     help="start count; None: floor((M+1)/20) + 1 (Sec. 3.4.1)")
     fit.add_argument("--insertions-per-iteration", type=int, default=None, metavar="N",
-                     help="nodes added per pass (default max(1, (n+1)//50))")
+                     help="nodes added per pass; None: 1 below 100 control points, else up to 10%% of the count")
     fit.add_argument("--tool-axis-length", type=float, default=10.0, metavar="MM", help="H of Eq. 3.47")
     fit.add_argument("--closed", choices=("auto", "yes", "no"), default="auto",
                      help="closed path (C2 seam); auto: when the last point equals the first")

@@ -62,8 +62,8 @@ class FitOptions:
     duplicates : 'reject' or 'drop'
         What to do with a point that repeats its predecessor (a zero chord, within ``duplicate_tol`` mm).
     insertions_per_iteration : int or None
-        Nodes added per pass of the tolerance loop; None: max(1, (n + 1) // 50) (1 up to 99 control
-        points, as in the thesis).
+        Nodes added per pass of the tolerance loop; None: 1 below 100 control points (the thesis),
+        else up to 10 % of the current count.
     constraints : tuple
         PositionConstraint / DerivativeConstraint / TangentConstraint at data-point indices of the
         input (before any dropping).

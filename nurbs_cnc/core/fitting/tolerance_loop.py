@@ -14,13 +14,14 @@
 Which point is "worst" when several tolerances fail: every location gets a normalized violation,
 e_k / e_max, e_theta_k / e_theta_max at u_bar_k, and Q_ek / (Q_max du_k) at the middle of chord k
 (the chord tolerance spread over the parameter range); the largest decides. The thesis inserts one
-node per pass; for large inputs several nodes (the worst points of distinct knot spans) can be
-inserted per pass, see ``FitProblem.insertions``.
+node per pass; from 100 control points on, up to 10 % more are inserted per pass (the worst
+points, kept a few knot spans apart), so a 100k-point file needs tens of passes, not thousands;
+see ``FitProblem.insertions``.
 """
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -46,7 +47,8 @@ class FitProblem:
     """Validated input of the loop (built by :func:`nurbs_cnc.core.fitting.fit_toolpath`).
 
     q (M + 1, d) mm; orientation (M + 1, 3) unit vectors or None; tolerances None = not checked;
-    ``insertions`` nodes per pass (None: max(1, (n + 1) // 50)).
+    ``insertions`` nodes per pass (None: 1 below AUTO_SINGLE_BELOW control points, else
+    AUTO_GROWTH of the count).
     """
 
     q: np.ndarray
@@ -172,6 +174,9 @@ def _insert_nodes(knots: np.ndarray, degree: int, locations: np.ndarray, count: 
 # fraction of the current count, so that a large fit needs tens of passes, not thousands.
 AUTO_SINGLE_BELOW = 100
 AUTO_GROWTH = 0.1
+# A knot span holding more than this many times p + 1 data points is split where its error is,
+# whatever the node rule says (see _admissible_knot).
+LONG_SPAN = 2
 
 
 def _auto_insertions(n_control: int) -> int:
@@ -193,6 +198,13 @@ def _admissible_knot(U: np.ndarray, degree: int, u_star: float, u_bar: np.ndarra
         candidates.append(node_insertion_knot(U, degree, u_star))  # Eq. 3.24-3.25
     except InputError:
         pass
+    # The node knot can fall outside the span holding u*; if that span is long (many points), it
+    # would never be split and its error never fixed (e.g. the first span, whose shape the fixed
+    # C^2 start conditions set): split it at its middle data point first.
+    at = int(np.searchsorted(U, u_star, side="right"))
+    in_span = u_bar[(u_bar > U[at - 1]) & (u_bar < U[min(at, U.size - 1)])]
+    if in_span.size >= LONG_SPAN * (degree + 1) and not (candidates and U[at - 1] < candidates[0] < U[at]):
+        candidates.insert(0, float(in_span[in_span.size // 2]))
     k = int(np.searchsorted(u_bar, u_star))
     near = u_bar[max(k - 3, 0): k + 4]
     mids = 0.5 * (near[:-1] + near[1:])
@@ -321,7 +333,7 @@ def run_tolerance_loop(problem: FitProblem, progress: Callable[[IterationRecord]
             else:
                 status = FitStatus.STALLED
                 message = (f"no node can be inserted near the violating points with {n_control} control points "
-                           f"(every knot span there holds a single data point): the remaining error comes from "
+                           f"(the knot spans there hold a single data point each): the remaining error comes from "
                            f"the chord and jerk weights (beta = {problem.weights.beta:g}, alpha = "
                            f"{problem.weights.alpha:g}) or from the end conditions; best fit: {_summary(problem, best)}")
             break
@@ -371,7 +383,3 @@ def _result(problem: FitProblem, p: _Pass, status: FitStatus, message: str, hist
     return FitResult(status=status, tool_tip=p.lower, tool_axis_top=p.upper, parameters=p.u, point_errors=p.e,
                      chord_errors=p.Q, orientation_errors=p.theta, report=report)
 
-
-def with_options(problem: FitProblem, **changes) -> FitProblem:
-    """A copy of ``problem`` with some fields replaced (studies that vary one weight)."""
-    return replace(problem, **changes)

@@ -100,7 +100,7 @@ def test_progress_callback_sees_every_pass_and_can_cancel():
 
 
 def test_three_axis_data_give_a_single_spline(helix):
-    result = fit_toolpath(helix(80), tol_chord=None)
+    result = fit_toolpath(helix(80), tol_chord=None, alpha=0.0)
     assert result.ok and result.tool_axis_top is None and result.orientation_errors is None
     assert result.report.max_orientation_error is None and result.report.tool_axis_length is None
     assert result.spline.tool_axis_top is None
