@@ -28,6 +28,7 @@ def test_fit_writes_a_document_info_reads(tmp_path, toolpath1_csv, capsys):
     doc = ToolpathDocument.from_file(out)
     assert doc.fit_report["control_points"] == doc.spline().tool_tip.n_control_points
     assert doc.arc_length.eps == 1e-12 and doc.tool_axis_length == 10.0
+    assert doc.feed_correction is not None and doc.feed_correction["eps_mse"] == 1e-12
     assert doc.fit_report["max_error"] <= 0.02 and doc.fit_report["max_orientation_error"] <= 1e-3
     assert main(["info", str(out)]) == 0
     assert "status=converged" in capsys.readouterr().out
@@ -44,7 +45,9 @@ def test_apt_and_gcode_inputs(tmp_path):
     P = np.column_stack([40 * np.cos(t), 40 * np.sin(t), 3 * t])
     apt = tmp_path / "arc.apt"
     apt.write_text(format_apt(CLData(positions=P)))
-    assert main(["fit", str(apt), "-o", str(tmp_path / "a.json"), "--tol-chord", "none", "--quiet"]) == 0
+    assert main(["fit", str(apt), "-o", str(tmp_path / "a.json"), "--tol-chord", "none", "--quiet",
+                 "--fcp-eps", "none"]) == 0
+    assert ToolpathDocument.from_file(tmp_path / "a.json").feed_correction is None
     gcode = tmp_path / "arc.nc"
     gcode.write_text("G21 G90\n" + "\n".join(f"G01 X{x!r} Y{y!r} Z{z!r} I0 J0 K1" for x, y, z in P.tolist()) + "\nM30\n")
     out = tmp_path / "g.json"

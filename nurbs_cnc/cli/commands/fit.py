@@ -59,6 +59,9 @@ def register(subparsers) -> None:
                      help="a point repeating its predecessor: reject the file or drop the point")
     out = parser.add_argument_group("output")
     out.add_argument("--arc-eps", type=float, default=1e-12, help="tolerance of the arc-length table (Eq. 3.59)")
+    out.add_argument("--fcp-eps", type=_tolerance, default=1e-12, metavar="EPS",
+                     help="mean-square tolerance of the feed-correction polynomial (Eq. 4.17) stored in the "
+                          "document, or none")
     out.add_argument("--keep-best", action="store_true",
                      help="write the best fit even when the tolerances were not met (exit code 1)")
     out.add_argument("--json", action="store_true", help="print the fit report as JSON on stdout")
@@ -129,7 +132,7 @@ def run(args) -> int:
     if not result.ok and not args.keep_best:
         raise ConvergenceError(f"{args.cl_file}: {result.report.message}; no toolpath written "
                                f"(--keep-best writes the best fit)", best=result)
-    document = result.to_document(arc_eps=args.arc_eps)
+    document = result.to_document(arc_eps=args.arc_eps, fcp_eps=args.fcp_eps)
     document.to_file(args.output)
     if not args.quiet:
         print(f"{_summary(result.report)}; wrote {args.output}", file=sys.stderr)

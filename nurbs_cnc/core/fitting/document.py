@@ -36,16 +36,16 @@ def build_document(result, *, arc_eps: float = DEFAULT_ARC_EPS, fcp_eps: float |
     from nurbs_cnc.io.toolpath_document import ToolpathDocument
 
     table = arc_length(result.tool_tip, arc_eps)
-    feed_correction = None
-    if fcp_eps is not None:
-        from nurbs_cnc.core.interpolation import fit_feed_correction
-
-        feed_correction = fit_feed_correction(result.tool_tip, table, eps_mse=fcp_eps).to_dict()
     report = result.report.to_dict(history=history)
     report["length"] = table.length  # the document's length, at arc_eps
     if source is None:
         source = {"id": result.report.source or "fit", "generator": "nurbs_cnc.fit"}
-    return ToolpathDocument.from_spline(
+    document = ToolpathDocument.from_spline(
         DoubleSpline(result.tool_tip, result.tool_axis_top), source=source, arc_length=table,
         tool_axis_length=result.report.tool_axis_length, closed=result.report.closed, fit_report=report,
-        feed_correction=feed_correction, extra=extra)
+        extra=extra)
+    if fcp_eps is not None:  # Sec. 4.2.2, fitted to the table above (the interpolation core's one call)
+        from nurbs_cnc.core.interpolation.fcp_fit import attach_feed_correction
+
+        document = attach_feed_correction(document, fcp_eps)
+    return document
