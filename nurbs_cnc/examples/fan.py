@@ -16,7 +16,8 @@ Fit: quintic, e_max = 0.02 mm (no chord or orientation tolerance: the arc's chor
 it by up to 0.07 mm), gamma = 1, beta = 1e3, alpha = 1e-16. The thesis' alpha = 1e-8 cannot hold
 turns this sharp: with u in [0, 1], int |C_uuu|^2 du at a turn of radius rho on a 600 mm path grows
 like L^5 / rho^3, and alpha = 1e-8 rounds the turns to a radius of ~10-20 mm (errors of ~1.5 mm
-with all 89 control points); 1e-16 keeps them at ~0.03-0.06 mm, curvature peaks of 17-30 1/mm.
+with all 89 control points); 1e-16 keeps them at radii of 0.04-0.2 mm (curvature peaks of
+about 6-25 1/mm).
 """
 from __future__ import annotations
 

@@ -48,7 +48,7 @@ def cl_data(points: int = POINTS):
     xy[-1] = xy[0]
     # Outward normal: the gradient of |x|^n + |y|^n.
     n = EXPONENT
-    g = np.column_stack([np.sign(xy[:, 0]) * np.abs(xy[:, 0]) ** (n - 1), np.sign(xy[:, 1]) * np.abs(xy[:, 1]) ** (n - 1)])
+    g = np.sign(xy) * np.abs(xy) ** (n - 1)
     g /= np.linalg.norm(g, axis=1, keepdims=True)
     axes = np.column_stack([np.sin(TILT) * g, np.full(points, np.cos(TILT))])
     axes[-1] = axes[0]

@@ -15,7 +15,8 @@ from __future__ import annotations
 import numpy as np
 
 NAME = "spiral"
-DESCRIPTION = "5-axis spiral CL data (Eq. 4.96, Sec. 4.7): 100 points over u in [0, 4 pi], tool axes from A(u), C(u) (CSV)"
+DESCRIPTION = ("5-axis spiral CL data (Eq. 4.96, Sec. 4.7): 100 points over u in [0, 4 pi], "
+               "tool axes from A(u), C(u) (CSV)")
 
 POINTS = 100
 U_RANGE = (0.0, 4.0 * np.pi)

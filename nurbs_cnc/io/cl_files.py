@@ -145,7 +145,8 @@ def detect_format(path: str | Path, text: str | None = None) -> str:
     if ext in _EXTENSIONS:
         return _EXTENSIONS[ext]
     if text is not None:
-        body = [ln.strip() for ln in text.splitlines() if ln.strip() and not ln.strip().startswith(("#", "$$", "(", ";", "%"))]
+        comment = ("#", "$$", "(", ";", "%")
+        body = [ln.strip() for ln in text.splitlines() if ln.strip() and not ln.strip().startswith(comment)]
         head = " ".join(body[:50]).upper()
         if re.search(r"\bGOTO\s*/", head):
             return "apt"
@@ -464,7 +465,8 @@ def parse_gcode(text: str, *, source: str = "<string>", machine=None) -> CLData:
         if tool or rotary:
             this = "ijk" if tool else "ac"
             if kind is not None and kind != this:
-                raise InputError(f"{where}: {'I J K' if tool else 'A C'} words after {'A C' if kind == 'ac' else 'I J K'} "
+                raise InputError(f"{where}: {'I J K' if tool else 'A C'} words after "
+                                 f"{'A C' if kind == 'ac' else 'I J K'} "
                                  f"ones; a program uses one form of tool axis")
             kind = this
         if tool:

@@ -131,7 +131,8 @@ def part1() -> None:
     from nurbs_cnc.examples import spiral, toolpath1
 
     print("Part 1: control points and time at e_max = 0.02 mm (cubic; error = max distance to a dense sampling)")
-    header = f"  {'case':<10} {'fitter':<34} {'ctrl pts':>8} {'max err mm':>11} {'fit s':>8} {'search s':>9} {'time ratio':>10}"
+    header = (f"  {'case':<10} {'fitter':<34} {'ctrl pts':>8} {'max err mm':>11} {'fit s':>8} {'search s':>9} "
+              f"{'time ratio':>10}")
     print(header)
     for name, module, alpha in (("toolpath1", toolpath1, 1e-8), ("spiral", spiral, 0.0)):
         q = module.cl_data().positions
@@ -158,7 +159,6 @@ def part1() -> None:
 
 # -- part 2: files ------------------------------------------------------------------------------------
 def _write_cases(directory: Path, quick: bool) -> list[tuple[str, Path, dict]]:
-    from nurbs_cnc.core.kinematics import orientation_from_rotary  # noqa: F401 (import check)
     from nurbs_cnc.examples import spiral, toolpath1
     from nurbs_cnc.io.cl_files import CLData, format_csv
 
@@ -210,7 +210,9 @@ def part2(quick: bool) -> None:
             peer = ""
             if q.shape[0] <= 10_000:
                 n, e, t, _ = fitpack(q, "splprep")
-                peer = f"{t:>10.3f} {n:>8d} {row['fit_s'] / t:>6.2f}" + ("" if e <= E_MAX else f"  (splprep misses e_max: {e:.3f} mm)")
+                peer = f"{t:>10.3f} {n:>8d} {row['fit_s'] / t:>6.2f}"
+                if e > E_MAX:
+                    peer += f"  (splprep misses e_max: {e:.3f} mm)"
             print(f"  {label:<30} {row['read_s']:>7.3f} {row['fit_s']:>8.3f} {row['status']:>10} "
                   f"{row['control_points']:>8d} {row['passes']:>6d} {row['max_error']:>8.4f} "
                   f"{row['peak_rss_mb']:>8.0f} {peer}", flush=True)

@@ -49,7 +49,8 @@ def test_apt_and_gcode_inputs(tmp_path):
                  "--fcp-eps", "none"]) == 0
     assert ToolpathDocument.from_file(tmp_path / "a.json").feed_correction is None
     gcode = tmp_path / "arc.nc"
-    gcode.write_text("G21 G90\n" + "\n".join(f"G01 X{x!r} Y{y!r} Z{z!r} I0 J0 K1" for x, y, z in P.tolist()) + "\nM30\n")
+    moves = "\n".join(f"G01 X{x!r} Y{y!r} Z{z!r} I0 J0 K1" for x, y, z in P.tolist())
+    gcode.write_text("G21 G90\n" + moves + "\nM30\n")
     out = tmp_path / "g.json"
     assert main(["fit", str(gcode), "-o", str(out), "--tol-chord", "none", "--quiet", "--degree", "5"]) == 0
     doc = ToolpathDocument.from_file(out)

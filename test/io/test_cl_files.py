@@ -96,7 +96,8 @@ def test_gcode_rotary_words_go_through_forward_kinematics():
     O = np.column_stack([0.3 * np.sin(u), 0.2 * np.cos(u), np.ones(9)])
     O /= np.linalg.norm(O, axis=1, keepdims=True)
     Q = kin.inverse(C, O).Q
-    lines = ["G21 G90 G01"] + [f"X{q[0]!r} Y{q[1]!r} Z{q[2]!r} A{float(np.degrees(q[3]))!r} C{float(np.degrees(q[4]))!r}" for q in Q.tolist()]
+    deg = np.degrees(Q[:, 3:]).tolist()
+    lines = ["G21 G90 G01"] + [f"X{q[0]!r} Y{q[1]!r} Z{q[2]!r} A{d[0]!r} C{d[1]!r}" for q, d in zip(Q.tolist(), deg)]
     cl = parse_gcode("\n".join(lines), source="ac.nc")
     np.testing.assert_allclose(cl.positions, C, atol=1e-9)
     np.testing.assert_allclose(cl.tool_axes, O, atol=1e-12)

@@ -30,7 +30,8 @@ def register(subparsers) -> None:
     parser.add_argument("-o", "--output", metavar="FILE", required=True, help="toolpath document to write (JSON)")
     parser.add_argument("--format", choices=("csv", "apt", "gcode"), default=None,
                         help="CL format; None: from the extension or the content")
-    parser.add_argument("--units", choices=("mm", "inch"), default=None, help="units of a CSV file without a units comment")
+    parser.add_argument("--units", choices=("mm", "inch"), default=None,
+                        help="units of a CSV file without a units comment")
     parser.add_argument("--machine", default="five_axis_trt", help="machine whose kinematics convert G-code A/C words")
     fit = parser.add_argument_group("fit (thesis Sec. 3.4)")
     fit.add_argument("--degree", type=int, default=3, help="spline degree p")
@@ -116,7 +117,8 @@ def run(args) -> int:
 
     def progress(record):
         if show:
-            ori = "" if record.max_orientation_error is None else f", orientation {record.max_orientation_error:.4g} rad"
+            ori = ("" if record.max_orientation_error is None
+                   else f", orientation {record.max_orientation_error:.4g} rad")
             chord = "" if record.chord_error_sum is None else f", chord sum {record.chord_error_sum:.4g}"
             print(f"pass {record.iteration}: {record.control_points} control points, max error "
                   f"{record.max_error:.4g} mm{chord}{ori}"

@@ -105,7 +105,8 @@ def _normal_basis(direction: np.ndarray) -> np.ndarray:
     return u[:, 1:].T
 
 
-def constraint_rows(constraints, knots, degree: int, u_bar: np.ndarray, q: np.ndarray) -> tuple[sp.csr_array, np.ndarray]:
+def constraint_rows(constraints, knots, degree: int, u_bar: np.ndarray,
+                    q: np.ndarray) -> tuple[sp.csr_array, np.ndarray]:
     """L (r, d (n + 1)) and xi (r,) for the constraints at the current parameters."""
     d = q.shape[1]
     n_cols = (np.asarray(knots).size - degree - 1) * d

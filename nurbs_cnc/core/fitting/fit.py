@@ -192,7 +192,8 @@ def prepare_problem(cl, options: FitOptions) -> FitProblem:
         O = O / norm[:, None]
     p = options.degree
     if q.shape[0] < p + 1:
-        raise InputError(f"{q.shape[0]} points are fewer than degree + 1 = {p + 1}; a degree-{p} fit needs at least {p + 1}")
+        raise InputError(f"{q.shape[0]} points are fewer than degree + 1 = {p + 1}; "
+                         f"a degree-{p} fit needs at least {p + 1}")
 
     # Zero chords (Eq. 3.32 would repeat a parameter).
     keep = np.ones(q.shape[0], dtype=bool)
@@ -201,7 +202,8 @@ def prepare_problem(cl, options: FitOptions) -> FitProblem:
     if repeated.size:
         if options.duplicates == "reject":
             k = int(repeated[0])
-            raise InputError(f"point {k} repeats point {k - 1} (chord {d[k - 1]:.3g} mm <= {options.duplicate_tol:g} mm; "
+            raise InputError(f"point {k} repeats point {k - 1} (chord {d[k - 1]:.3g} mm <= "
+                             f"{options.duplicate_tol:g} mm; "
                              f"{repeated.size} zero chord(s) in all, first at points {k - 1}-{k}); "
                              f"drop them with duplicates='drop' (nurbs-cnc fit --duplicates drop)")
         keep[repeated] = False

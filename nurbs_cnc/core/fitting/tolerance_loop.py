@@ -335,12 +335,14 @@ def run_tolerance_loop(problem: FitProblem, progress: Callable[[IterationRecord]
                 message = (f"no node can be inserted near the violating points with {n_control} control points "
                            f"(the knot spans there hold a single data point each): the remaining error comes from "
                            f"the chord and jerk weights (beta = {problem.weights.beta:g}, alpha = "
-                           f"{problem.weights.alpha:g}) or from the end conditions; best fit: {_summary(problem, best)}")
+                           f"{problem.weights.alpha:g}) or from the end conditions; "
+                           f"best fit: {_summary(problem, best)}")
             break
         record = _record(iteration, current, inserted, reason)
         history.append(record)
         if progress is not None and progress(record) is False:
-            status, message = FitStatus.CANCELLED, f"cancelled after {iteration + 1} pass(es); best fit: {_summary(problem, best)}"
+            status = FitStatus.CANCELLED
+            message = f"cancelled after {iteration + 1} pass(es); best fit: {_summary(problem, best)}"
             break
         knots, u = new_knots, current.u_next
         iteration += 1

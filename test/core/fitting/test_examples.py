@@ -77,4 +77,5 @@ def test_fan_half_is_the_fit_study_size():
     h = fan_half.cl_data().positions
     assert h.shape == (45, 3)
     np.testing.assert_allclose(np.ptp(h, axis=0)[:2], [370, 185], atol=6)
-    np.testing.assert_allclose(h / (370 / np.ptp(fan.positions()[:45, 0])), fan.positions()[:45] - [fan.positions()[:45, 0].min(), 0, 0])
+    first = fan.positions()[:45]
+    np.testing.assert_allclose(h / (370 / np.ptp(first[:, 0])), first - [first[:, 0].min(), 0, 0])
