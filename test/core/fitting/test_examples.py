@@ -12,8 +12,20 @@ from nurbs_cnc.io.cl_files import parse_csv
 
 @pytest.mark.parametrize("name", sorted(_cache.CASES))
 def test_cached_fit_equals_a_fresh_fit(name):
-    # Regenerate with `python -m nurbs_cnc.examples._cache` after changing the fitter.
-    assert _cache.load(name).to_json() == _cache.fresh_document(name).to_json()
+    # Regenerate with `python -m nurbs_cnc.examples._cache` after changing the fitter. The same
+    # pass sequence and counts are required; values to 1e-9 (another CPU's LAPACK may round
+    # differently in the last bits; on the machine that wrote the files they are identical).
+    cached, fresh = _cache.load(name), _cache.fresh_document(name)
+    assert cached.degree == fresh.degree and cached.knots.size == fresh.knots.size
+    np.testing.assert_allclose(cached.knots, fresh.knots, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(cached.tool_tip, fresh.tool_tip, rtol=1e-9, atol=1e-9)
+    if fresh.tool_axis_top is not None:
+        np.testing.assert_allclose(cached.tool_axis_top, fresh.tool_axis_top, rtol=1e-9, atol=1e-9)
+    a, b = cached.fit_report, fresh.fit_report
+    assert [h["control_points"] for h in a["history"]] == [h["control_points"] for h in b["history"]]
+    for key in ("max_error", "mean_error", "chord_error_sum", "length"):
+        assert a[key] == pytest.approx(b[key], rel=1e-7)
+    assert cached.length == pytest.approx(fresh.length, rel=1e-9)
 
 
 @pytest.mark.parametrize("name", ["toolpath1", "spiral", "fan", "fan_half", "rounded_square"])
