@@ -11,11 +11,12 @@
     j_max: 10000.0
     v_max: 200.0
     settle_time: 0.3
-# The fit of the spiral's 100 CL points (nurbs_cnc/examples/spiral.py): quintic, no chord
-# tolerance, no jerk weight (the helix' own jerk would shrink it beyond e_max).
+# The fit of the spiral's 100 CL points (nurbs_cnc/examples/spiral.py): the thesis' cubic with 21
+# control points, no chord tolerance, no jerk weight (the helix' own jerk would shrink it beyond e_max).
 /cnc/fitter:
   ros__parameters:
-    degree: 5
+    degree: 3
+    initial_control_points: 21
     alpha: 0.0
     tol_chord: 0.0
     tol_position: 0.02

@@ -11,8 +11,8 @@ the node keeps serving.
 
 Parameters: program (string), eps_mse (FCP tolerance, Eq. 4.17), path_samples (int),
 machine (kinematics for G-code A/C words), and the fit settings degree, tol_position,
-tol_chord, tol_orientation, max_control_points, tool_axis_length (0 = unchecked / automatic) and
-the objective weights gamma, beta, alpha (Eq. 3.66).
+tol_chord, tol_orientation, max_control_points, initial_control_points, tool_axis_length
+(0 = unchecked / automatic) and the objective weights gamma, beta, alpha (Eq. 3.66).
 """
 from __future__ import annotations
 
@@ -40,6 +40,8 @@ PARAMS = (
     Param("tol_chord", 0.005, "allowed chord-error sum (Eq. 3.55); 0 = not checked", 0.0, 1e3),
     Param("tol_orientation", 0.001, "largest orientation error (Eq. 3.54) [rad]; 0 = not checked", 0.0, 3.2),
     Param("max_control_points", 0, "control point cap; 0 = the number of data points", 0, 100000),
+    Param("initial_control_points", 0, "control points the fit starts from; 0 = the 5 % rule of Sec. 3.4.1",
+          0, 100000),
     Param("tool_axis_length", 10.0, "H of Eq. 3.47 [mm]", 1e-6, 1e4),
     Param("gamma", 1.0, "weight of the point error (Eq. 3.66)", 1e-12, 1e12),
     Param("beta", 1.0e3, "weight of the chord error (Eq. 3.66)", 0.0, 1e12),
@@ -80,6 +82,7 @@ class Fitter(Node):
         return FitOptions(degree=get("degree"), tol_position=get("tol_position") or None,
                           tol_chord=get("tol_chord") or None, tol_orientation=get("tol_orientation") or None,
                           max_control_points=get("max_control_points") or None,
+                          initial_control_points=get("initial_control_points") or None,
                           tool_axis_length=get("tool_axis_length"), gamma=get("gamma"), beta=get("beta"),
                           alpha=get("alpha"))
 

@@ -1,6 +1,8 @@
 """The thesis' cases through fit_toolpath: toolpath 1, the spiral, the closed rounded square."""
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -93,9 +95,10 @@ def test_cap_returns_the_best_fit_with_its_errors():
 
 def test_progress_callback_sees_every_pass_and_can_cancel():
     seen = []
-    result = fit_toolpath(spiral.cl_data(), spiral.fit_options(), progress=lambda rec: seen.append(rec) or None)
-    assert [s.iteration for s in seen] == list(range(len(result.report.history)))
-    stop = fit_toolpath(spiral.cl_data(), spiral.fit_options(), progress=lambda rec: rec.iteration < 2)
+    options = dataclasses.replace(spiral.fit_options(), initial_control_points=None)  # the 5 % start: many passes
+    result = fit_toolpath(spiral.cl_data(), options, progress=lambda rec: seen.append(rec) or None)
+    assert len(seen) > 3 and [s.iteration for s in seen] == list(range(len(result.report.history)))
+    stop = fit_toolpath(spiral.cl_data(), options, progress=lambda rec: rec.iteration < 2)
     assert stop.status is FitStatus.CANCELLED and len(stop.report.history) == 3
 
 
