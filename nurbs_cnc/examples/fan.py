@@ -1,75 +1,137 @@
 """A fan-shaped X-Y toolpath with four sharp turns (stand-in for the thesis' unpublished 89-point fan).
 
-The thesis' fan (Sec. 3.4.4, 4.7: 89 points, 125 x 125 mm, fitted to a quintic of 55 control
-points and 602.075 mm) is not listed, so this module builds one of the same kind: a sector of
-radius R = 128.6 mm opening to +x from a pivot at (0, R/2), traced as
+The thesis' fan (Sec. 3.4.4, 4.7: 89 points, 125 x 125 mm, a quintic of 55 control points, 602.075
+mm, four sharper curves in Fig. 4.13, feed 20 mm/s there in Fig. 4.17) is not listed, so this module
+builds one of the same kind: the outline of a 50 deg sector of radius R = 149.6 mm whose pivot
+corner is rounded (radius 18 mm), with a double rib along its axis:
 
-    lower edge (pivot -> lower tip, slightly bowed) | turn 1 | outer arc to -3 deg | turn 2 |
-    inward hook crossing the fan's axis at r = 0.12 R, then the mirror image: turn 3, arc, turn 4,
-    upper edge back towards the pivot.
+    lower rib (outwards, 5 mm below the axis) | turn 1 | outer arc | turn 2 | lower edge (inwards) |
+    rounded pivot corner, crossing the axis; then the mirror image: upper edge, turn 3, outer arc,
+    turn 4, upper rib back (the path ends 10 mm above where it starts).
 
-Points gather towards the four turns and the axis crossing (sine / cosine spacing per piece): 45
-points per half, the middle one shared, 89 in all, z = 0. The first half (points 0..44) scaled to 370 mm wide is the
-45-point, 370 x 185 mm path of the thesis' fit study (``fan_half``).
+Each half is defined by its curvature along its arc length s (an intrinsic equation), so that the
+turns are smooth and of a chosen size: kappa(s) is a Gaussian bump of area dphi per turn (-(90 deg +
+the rib's angle at the arc) and -90 deg) plus Gaussian-smoothed steps of -1/R on the outer arc and
+-1/18 mm on the pivot corner; heading and position are its integrals. Every turn peaks at
+``TURN_CURVATURE`` = 0.3 1/mm (a rounding radius of ~3 mm): with the feed study's V_max 200, A 4905,
+J 5e4 and Table 4.2's drives, Eq. 4.77 caps the feed at 19.5 mm/s on a circle of that curvature (the
+x drive's jerk 1e5 less J_max's share is eaten by 3 kappa f A_max), the thesis' 20 mm/s; the
+curvature rule (k* = 2) would allow 174 mm/s, the chord rule (1 um at 1 ms) 163 mm/s. Sharper turns
+would be slower than the thesis (1 1/mm: 5.9 mm/s), gentler ones faster. The pivot corner (0.056
+1/mm) is the fifth, mild slow-down of Fig. 4.17's "smaller curve".
 
-Fit: quintic, e_max = 0.02 mm (no chord or orientation tolerance: the arc's chords deviate from
-it by up to 0.07 mm), gamma = 1, beta = 1e3, alpha = 1e-16. The thesis' alpha = 1e-8 cannot hold
-turns this sharp: with u in [0, 1], int |C_uuu|^2 du at a turn of radius rho on a 600 mm path grows
-like L^5 / rho^3, and alpha = 1e-8 rounds the turns to a radius of ~10-20 mm (errors of ~1.5 mm
-with all 89 control points); 1e-16 keeps them at radii of 0.04-0.2 mm (curvature peaks of
-about 6-25 1/mm).
+Points: 45 per half (the middle one, on the axis, shared), 89 in all, z = 0, placed where a density
+is integrated evenly: the larger of sqrt(|kappa| / 8 e) (chords of equal sagitta e), 1 / 11 mm on the
+straight pieces and 1 / 3 mm at the free ends (the fit fixes only the end point, and at alpha = 1e-13
+a sparsely sampled last span could curl), normalized to 44 intervals. Spacing: 1.3 mm at the turns
+to 10.7 mm on the edges. The data span 125.8 x 124.5 mm centred on the X-Y table's (150, 150) mm,
+> 87 mm from every stroke end; the polyline is 601.76 mm. The first half shifted to the origin and
+scaled to 370 mm wide is the 45-point, 370 x 183 mm path of the thesis' fit study (``fan_half``).
+
+Fit: quintic, e_max = 0.02 mm (no chord tolerance), gamma = 1, beta = 1e3, alpha = 1e-13 ->
+54 control points, 601.945 mm, curvature peaks 0.32-0.34 1/mm. The thesis' alpha = 1e-8 cannot
+hold turns of this size: with u in [0, 1] on a 600 mm path, C_uuu = L^3 C_sss and the jerk
+objective of a turn of radius rho and angle theta is ~L^5 theta / rho^3, so alpha = 1e-8 weighs a
+3 mm turn at ~5e4 against point errors of 4e-4 mm^2. With all 89 control points allowed the fit
+then rounds the turns to 0.14 1/mm and misses the data by 1.85 mm (its best, at 47 control points:
+more make it worse); 1e-10 still misses by 0.28 mm and 1e-12 by 0.029 mm at 89 control points (the
+jerk weight, not the knots, sets the error); 1e-13 is the largest decade that holds 0.02 mm (0.013
+mm at 89). See test/core/fitting/test_examples.py.
 """
 from __future__ import annotations
+
+from functools import lru_cache
 
 import numpy as np
 
 NAME = "fan"
-DESCRIPTION = "Fan-shaped X-Y CL data: 89 points, ~129 x 129 mm, four sharp turns, ~602 mm (CSV, z = 0)"
+DESCRIPTION = ("Fan-shaped X-Y CL data: 89 points, ~126 x 125 mm at the table centre, four sharp turns "
+               "(~0.3 1/mm), ~602 mm (CSV, z = 0)")
 
-R = 128.6            # sector radius, mm
-HALF_ANGLE = np.radians(30.0)
-ARC_END = np.radians(-3.0)
-POINTS_PER_PIECE = (14, 12, 18)   # intervals on edge, arc, hook of one half
-FIT = dict(degree=5, gamma=1.0, beta=1.0e3, alpha=1.0e-16, tol_position=0.02, tol_chord=None)
-HALF_WIDTH = 370.0   # mm, the fit study's size (Sec. 3.4.4)
+R = 149.6                          # sector radius, mm
+HALF_ANGLE = np.radians(25.0)      # sector half angle
+RIB_OFFSET = 5.0                   # ribs at +-5 mm from the axis, mm
+RIB_START = 38.7                   # inner end of the ribs from the pivot, mm (sets the length, ~602 mm)
+CORNER_RADIUS = 18.0               # rounded pivot corner, mm
+TURN_CURVATURE = 0.3               # peak curvature of each turn, 1/mm
+STEP_WIDTH = 2.0                   # Gaussian width smoothing the arc and corner curvature steps, mm
+SAGITTA, SPACING_MAX, SPACING_END, END_LENGTH = 0.07, 11.0, 3.0, 10.0   # point density, mm
+POINTS_PER_HALF = 45
+CENTRE = np.array([150.0, 150.0])  # the middle of the X-Y table's 300 mm strokes
+FIT = dict(degree=5, gamma=1.0, beta=1.0e3, alpha=1.0e-13, tol_position=0.02, tol_chord=None)
+HALF_WIDTH = 370.0                 # mm, the fit study's size (Sec. 3.4.4)
+_DS = 0.005                        # integration step along s, mm
 
 
-def _bezier(P: np.ndarray, t: np.ndarray) -> np.ndarray:
-    t = t[:, None]
-    return (1 - t) ** 3 * P[0] + 3 * (1 - t) ** 2 * t * P[1] + 3 * (1 - t) * t**2 * P[2] + t**3 * P[3]
+def _gauss(x, width):
+    return np.exp(-0.5 * (x / width) ** 2) / (width * np.sqrt(2.0 * np.pi))
 
 
-def _half() -> np.ndarray:
-    """Points 0..44 relative to the pivot, (45, 2)."""
-    n_edge, n_arc, n_hook = POINTS_PER_PIECE
-    r0, bow = 0.024 * R, np.radians(3.0)
-    a1, a2 = -HALF_ANGLE, ARC_END
-    s = np.sin(0.5 * np.pi * np.arange(n_edge) / n_edge)  # dense towards turn 1
-    r = r0 + (R - r0) * s
-    th = a1 + bow * np.sin(np.pi * (r - r0) / (R - r0))
-    edge = np.column_stack([r * np.cos(th), r * np.sin(th)])
-    s = 0.5 * (1 - np.cos(np.pi * np.arange(n_arc) / n_arc))  # dense at turns 1 and 2
-    th = a1 + (a2 - a1) * s
-    arc = R * np.column_stack([np.cos(th), np.sin(th)])
-    s = 0.5 * (1 - np.cos(np.pi * np.arange(n_hook + 1) / n_hook))  # dense after turn 2 and at the axis
-    start = R * np.array([np.cos(a2), np.sin(a2)])
-    end = np.array([0.12 * R, 0.0])  # crosses the fan's axis upwards
-    hook = _bezier(np.array([start, start - 0.48 * start, end - [0.0, 0.064 * R], end]), s)
-    return np.vstack([edge, arc, hook])
+def _curve(theta_e: float):
+    """The first half for a rib meeting the outer arc at polar angle -theta_e: s (n,), kappa (n,),
+    points (n, 2) relative to the pivot (the fan's axis is y = 0), the two turns' s (2,)."""
+    from scipy.integrate import cumulative_simpson
+    from scipy.special import ndtr
+
+    # Piece lengths of the unrounded outline: rib, outer arc, edge, half the pivot corner.
+    s1 = R * np.cos(theta_e) - RIB_START
+    s2 = s1 + R * (HALF_ANGLE - theta_e)
+    s3 = s2 + R - CORNER_RADIUS / np.tan(HALF_ANGLE)
+    S = s3 + CORNER_RADIUS * (0.5 * np.pi - HALF_ANGLE)
+    s = np.linspace(0.0, S, int(np.ceil(S / _DS)) + 1)
+    turns = [(s1, -(0.5 * np.pi + theta_e)), (s2, -0.5 * np.pi)]        # right turns (clockwise)
+    kappa = sum(dphi * _gauss(s - at, abs(dphi) / (TURN_CURVATURE * np.sqrt(2.0 * np.pi))) for at, dphi in turns)
+
+    def step(a, b):
+        return ndtr((s - a) / STEP_WIDTH) - ndtr((s - b) / STEP_WIDTH)
+
+    # The corner's step runs on past the end: the mirrored half continues it (kappa is even there).
+    kappa = kappa - step(s1, s2) / R - step(s3, 2.0 * S - s3) / CORNER_RADIUS
+    phi = cumulative_simpson(kappa, x=s, initial=0.0)                   # heading, 0 along the rib
+    xy = np.column_stack([cumulative_simpson(np.cos(phi), x=s, initial=0.0),
+                          cumulative_simpson(np.sin(phi), x=s, initial=0.0)]) + [RIB_START, -RIB_OFFSET]
+    return s, kappa, xy, np.array([s1, s2])
+
+
+@lru_cache(maxsize=1)
+def _layout() -> tuple[np.ndarray, np.ndarray]:
+    """Points 0..44 relative to the pivot (45, 2) mm, point 44 on the axis; their arc length (45,)
+    and that of the two turns (2,) along the half."""
+    from scipy.integrate import cumulative_simpson
+    from scipy.optimize import brentq
+
+    # The rib's angle at the outer arc that puts the end of the half on the axis (heading +90 deg).
+    theta_e = brentq(lambda t: _curve(t)[2][-1, 1], 1e-3, 0.3, xtol=1e-14)
+    s, kappa, xy, turns = _curve(theta_e)
+    density = np.maximum.reduce([np.full(s.size, 1.0 / SPACING_MAX), np.sqrt(np.abs(kappa) / (8.0 * SAGITTA)),
+                                 np.exp(-s / END_LENGTH) / SPACING_END])
+    cumulative = cumulative_simpson(density, x=s, initial=0.0)
+    sk = np.interp(np.linspace(0.0, cumulative[-1], POINTS_PER_HALF), cumulative, s)
+    half = np.column_stack([np.interp(sk, s, xy[:, 0]), np.interp(sk, s, xy[:, 1])])
+    half[-1, 1] = 0.0                                                   # on the axis to rounding
+    return half, sk, turns
 
 
 def positions() -> np.ndarray:
     """The 89 CC points, (89, 3) mm."""
-    half = _half()
-    full = np.vstack([half, (half[:-1] * [1.0, -1.0])[::-1]]) + [0.0, 0.5 * R]
+    half = _layout()[0]
+    full = np.vstack([half, (half[:-1] * [1.0, -1.0])[::-1]])
+    full = full + (CENTRE - 0.5 * (full.min(axis=0) + full.max(axis=0)))
     return np.column_stack([full, np.zeros(full.shape[0])])
 
 
 def half_positions() -> np.ndarray:
-    """The fit study's 45 points: the first half scaled to 370 mm wide, (45, 3) mm."""
-    q = positions()[:45]
-    q = q - [q[:, 0].min(), 0.0, 0.0]
+    """The fit study's 45 points: the first half moved to the origin and scaled to 370 mm wide, (45, 3) mm."""
+    q = positions()[:POINTS_PER_HALF]
+    q = q - q.min(axis=0)
     return q * (HALF_WIDTH / np.ptp(q[:, 0]))
+
+
+def turn_indices() -> np.ndarray:
+    """The data points nearest the four turns' curvature peaks, (4,) indices into ``positions()``."""
+    _, sk, turns = _layout()
+    first = np.abs(sk[:, None] - turns[None, :]).argmin(axis=0)
+    return np.concatenate([first, 2 * (POINTS_PER_HALF - 1) - first[::-1]])
 
 
 def cl_data():

@@ -1,4 +1,4 @@
-"""The fit study's fan (Sec. 3.4.4, Figs. 3.13-3.15): the first half of ``fan``, 45 points, 370 x 185 mm.
+"""The fit study's fan (Sec. 3.4.4, Figs. 3.13-3.15): the first half of ``fan``, 45 points, 370 x 183 mm.
 
 The thesis fitted it with 20 control points (first three and the last fixed, one node per pass at
 the worst point) for several beta and alpha; see test/core/fitting/test_objectives_fan.py.
@@ -6,7 +6,7 @@ the worst point) for several beta and alpha; see test/core/fitting/test_objectiv
 from __future__ import annotations
 
 NAME = "fan_half"
-DESCRIPTION = "Fit-study fan CL data (Sec. 3.4.4): first half of the fan, 45 points, 370 x 185 mm (CSV, z = 0)"
+DESCRIPTION = "Fit-study fan CL data (Sec. 3.4.4): first half of the fan, 45 points, 370 x 183 mm (CSV, z = 0)"
 
 
 def cl_data():

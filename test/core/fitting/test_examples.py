@@ -6,6 +6,8 @@ import pytest
 from scipy.signal import find_peaks
 
 from nurbs_cnc import examples
+from nurbs_cnc.core.fitting import fit_toolpath
+from nurbs_cnc.core.machine import load_machine
 from nurbs_cnc.examples import _cache, fan, fan_half, fan_toolpath, spiral_toolpath, toolpath1_toolpath
 from nurbs_cnc.io.cl_files import parse_csv
 
@@ -55,28 +57,63 @@ def test_fan_data_and_fit_shape():
     q = fan.positions()
     assert q.shape == (89, 3) and np.all(q[:, 2] == 0)
     size = np.ptp(q, axis=0)[:2]
-    assert np.all(np.abs(size - 125) < 6)                      # about 125 x 125 mm
+    assert np.all(np.abs(size - 125) < 2)                      # about 125 x 125 mm (Sec. 4.7)
+    np.testing.assert_allclose(q[::-1, 0], q[:, 0], atol=1e-9)   # mirror image about the fan's axis
+    np.testing.assert_allclose(q[::-1, 1] + q[:, 1], 2 * q[44, 1], atol=1e-9)
+    # Inside the X-Y table's strokes with a 20 mm margin on every side (room for tracking errors).
+    machine = load_machine("xy_table")
+    for i, axis in enumerate(machine.axes):
+        low, high = axis.stroke
+        assert low + 20 <= q[:, i].min() and q[:, i].max() <= high - 20, axis.name
     doc = fan_toolpath.document()
     tip = doc.spline().tool_tip
     assert tip.degree == 5 and 50 <= tip.n_control_points <= 60  # the thesis: 55
     assert doc.length == pytest.approx(602.075, abs=3.0)        # the thesis: 602.075 mm
     report = doc.fit_report
-    assert report["max_error"] <= 0.02 and report["weights"] == {"gamma": 1.0, "beta": 1e3, "alpha": 1e-16}
-    # Four sharp turns: the curvature has four peaks above 2 1/mm (the feed study's k*), at the
-    # parameters of the turn points, and stays below 1 1/mm away from them.
+    assert report["max_error"] <= 0.02 and report["weights"] == {"gamma": 1.0, "beta": 1e3, "alpha": 1e-13}
+    # Four sharp turns of the thesis' order: four curvature peaks of 0.3-0.4 1/mm (rounding radii
+    # of ~3 mm), at the parameters of the turn points, and no more than 0.1 1/mm away from them
+    # (the rounded pivot corner: 1/18 mm).
     u = np.linspace(0, 1, 200001)
     kappa = tip.curvature(u)
-    peaks, _ = find_peaks(kappa, height=2.0, distance=2000)
+    peaks, _ = find_peaks(kappa, height=0.15, distance=2000)
     assert peaks.size == 4
-    turns = np.array([14, 26, 62, 74])  # indices of the turn points in the data
-    fit_u = np.interp(turns, np.arange(89), _foot_parameters(tip, q))
+    assert np.all((kappa[peaks] >= 0.3) & (kappa[peaks] <= 0.4)), kappa[peaks]
+    fit_u = _foot_parameters(tip, q)[fan.turn_indices()]
     np.testing.assert_allclose(u[peaks], fit_u, atol=2e-3)
     away = np.ones(u.size, bool)
     for p in peaks:
-        away[max(p - 3000, 0): p + 3000] = False
-    assert kappa[away].max() < 1.0
+        away[max(p - 6000, 0): p + 6000] = False
+    assert kappa[away].max() < 0.1
+    # The data themselves turn that sharply: the circle through the three points at each turn.
+    for k in fan.turn_indices():
+        a, b, c = q[k - 1, :2], q[k, :2], q[k + 1, :2]
+        (x1, y1), (x2, y2) = b - a, c - a
+        area2 = abs(x1 * y2 - y1 * x2)
+        circle = 2 * area2 / (np.linalg.norm(b - a) * np.linalg.norm(c - b) * np.linalg.norm(c - a))
+        assert 0.25 <= circle <= 0.31, (k, circle)
     # No loops: the fitted length exceeds the polyline by less than 0.2 %.
     assert doc.length < 1.002 * np.linalg.norm(np.diff(q, axis=0), axis=1).sum()
+
+
+def test_thesis_jerk_weight_cannot_hold_the_fan_turns():
+    """Why the fan is fitted with alpha = 1e-13, not the thesis' 1e-8 (fan.py): the jerk weight,
+    not the number of control points, limits the error. With every data point as a control point
+    the best alpha = 1e-8 fit misses the data by > 1 mm and rounds the 0.3 1/mm turns below 0.2;
+    at 1e-12 the error still stays above e_max, while 1e-13 holds it."""
+    cl, options = fan.cl_data(), fan.fit_options()
+    u = np.linspace(0, 1, 100001)
+    best = {}
+    for alpha in (1e-8, 1e-12, 1e-13):
+        result = fit_toolpath(cl, options, alpha=alpha, tol_position=1e-6, max_control_points=89)
+        best[alpha] = result
+        print(f"alpha {alpha:g}: best max error {result.report.max_error:.4f} mm at {result.report.control_points} "
+              f"control points, peak curvature {result.tool_tip.curvature(u).max():.3f} 1/mm")
+    assert best[1e-8].report.max_error > 1.0 and best[1e-8].tool_tip.curvature(u).max() < 0.2
+    history = [h.max_error for h in best[1e-8].report.history]
+    assert history[-1] > min(history)                        # more control points make it worse
+    assert best[1e-12].report.max_error > options.tol_position
+    assert best[1e-13].report.max_error < 0.75 * options.tol_position
 
 
 def _foot_parameters(curve, q):
@@ -90,4 +127,4 @@ def test_fan_half_is_the_fit_study_size():
     assert h.shape == (45, 3)
     np.testing.assert_allclose(np.ptp(h, axis=0)[:2], [370, 185], atol=6)
     first = fan.positions()[:45]
-    np.testing.assert_allclose(h / (370 / np.ptp(first[:, 0])), first - [first[:, 0].min(), 0, 0])
+    np.testing.assert_allclose(h / (370 / np.ptp(first[:, 0])), first - first.min(axis=0), atol=1e-12)
