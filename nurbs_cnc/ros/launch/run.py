@@ -59,6 +59,7 @@ class RunOutcome:
     exit_codes: dict = field(default_factory=dict)
     diagnostics: list = field(default_factory=list)
     timings: dict = field(default_factory=dict)
+    cpu: dict = field(default_factory=dict)   # process -> CPU seconds (user + system) while the plant ran
 
     def summary(self) -> str:
         lines = [f"run {self.status}" + (f": {self.reason}" if self.reason else "")]
@@ -72,6 +73,11 @@ class RunOutcome:
                          f"{self.fit_report.get('length_mm', 0):.3f} mm, "
                          f"{self.fit_report.get('control_points')} control points, "
                          f"{self.fit_report.get('fcp_segments')} FCP segments")
+        if self.cpu and p.get("wall_s"):
+            wall = p["wall_s"]
+            top = sorted(self.cpu.items(), key=lambda item: -item[1])
+            lines.append("  CPU while running (% of one core): " +
+                         ", ".join(f"{name} {100 * seconds / wall:.0f}" for name, seconds in top))
         if self.bag:
             lines.append(f"  bag: {self.bag}")
         lines.append(f"  logs: {self.log_dir}")
@@ -173,6 +179,20 @@ class _Client:
             self.context.try_shutdown()
 
 
+def _cpu_seconds(group: ProcessGroup) -> dict[str, float]:
+    """CPU time (user + system, all threads) of each running process of the group."""
+    import psutil
+
+    out = {}
+    for name, pid in [("launcher", os.getpid())] + [(p.name, p.pid) for p in group.processes if p.running()]:
+        try:
+            times = psutil.Process(pid).cpu_times()
+        except psutil.Error:
+            continue
+        out[name] = times.user + times.system
+    return out
+
+
 def _wait(client: _Client, group: ProcessGroup, what: str, ready, timeout: float, fail=None) -> None:
     deadline = time.monotonic() + timeout
     while not ready():
@@ -271,6 +291,7 @@ def run_graph(request: RunRequest) -> RunOutcome:
 
         _wait(client, group, "the plant to start", lambda: plant_state().get("state") in ("running", "done", "estop"),
               request.ready_timeout)
+        cpu_start = _cpu_seconds(group)
         if request.on_running is not None:
             request.on_running(group)
         deadline = time.monotonic() + timeout
@@ -280,6 +301,8 @@ def run_graph(request: RunRequest) -> RunOutcome:
             if time.monotonic() > deadline:
                 raise RunError(f"the run did not end within {timeout:g} s")
             client.spin(0.05)
+        cpu_end = _cpu_seconds(group)
+        outcome.cpu = {name: cpu_end[name] - cpu_start[name] for name in cpu_end if name in cpu_start}
         final = plant_state()
         outcome.plant = final
         outcome.status = final["state"]

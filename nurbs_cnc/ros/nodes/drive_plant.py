@@ -70,7 +70,7 @@ class DrivePlant(Node):
         # raw: the per-step messages go through fixed CDR layouts (wire.py)
         self.effort_sub = self.create_subscription(JointState, common.AXIS_EFFORT, self._on_effort, qos.STREAM,
                                                    raw=True)
-        self.create_subscription(JointTrajectory, common.AXIS_REFERENCE, self._on_reference, qos.STREAM)
+        self.create_subscription(JointTrajectory, common.AXIS_REFERENCE, self._on_reference, qos.STREAM, raw=True)
         self.create_subscription(String, common.RUN_STATE, self._on_state, common.RUN_STATE_SUBSCRIPTION)
         self.create_service(SetBool, "~/emergency_stop", self._on_emergency_stop)
         self.create_timer(0.01, self._tick)
@@ -83,6 +83,7 @@ class DrivePlant(Node):
         self.effort_layouts = [(a, wire.JointStateLayout([a], (0, 0, 1))) for a in self.axes]
         self.clock_msg = Clock()
         self.tool_layout = wire.PoseStampedLayout("workpiece")
+        self._trajectories = wire.TrajectoryDecoder(self.ts_ns)
         self._publish_state()
 
     # -- run state ------------------------------------------------------------------------------
@@ -118,13 +119,13 @@ class DrivePlant(Node):
         self._publish_state()
         self._try_start()
 
-    def _on_reference(self, msg: JointTrajectory) -> None:
-        k0 = convert.stamp_ns(msg.header.stamp) // self.ts_ns
-        if k0 == 0 and msg.points:
-            p = msg.points[0]
+    def _on_reference(self, raw: bytes) -> None:
+        stamp_ns, _, q, v, _ = self._trajectories.decode(raw)
+        k0, n = stamp_ns // self.ts_ns, q.shape[0]
+        if k0 == 0 and n:
             self.reference_high = -1
-            self.start_pose = (list(p.positions), list(p.velocities))
-        self.reference_high = max(self.reference_high, k0 + len(msg.points) - 1)
+            self.start_pose = (q[0].tolist(), v[0].tolist() if v.shape == q.shape else None)
+        self.reference_high = max(self.reference_high, k0 + n - 1)
         self.last_reference = time.monotonic()
         if self.state == "armed":
             self._try_start()
@@ -223,6 +224,7 @@ class DrivePlant(Node):
 
     def _finish(self) -> None:
         self.state = "done"
+        self.start_pose = None              # the next run's references start with their own k = 0
         summary = self._summary()
         self._publish_state(**summary)
         self.diagnostics.publish(OK, "run", f"run {self.run} done: {self.steps} steps, real-time factor "
@@ -232,6 +234,7 @@ class DrivePlant(Node):
         if self.state in ("estop", "idle"):
             return
         self.state = "estop"
+        self.start_pose = None
         summary = self._summary() if self.plant is not None and hasattr(self, "started") else {}
         self.diagnostics.publish(ERROR, "watchdog", f"emergency stop: {reason}", **fields)
         self._publish_state(reason=reason, **summary, **fields)

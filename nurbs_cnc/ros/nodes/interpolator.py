@@ -53,6 +53,7 @@ class Interpolator(Node):
         self.create_subscription(String, common.TOOLPATH, self._on_toolpath, qos.LATCHED)
         self.create_subscription(String, common.FEED_PROFILE, self._on_feed, qos.LATCHED)
         self.create_subscription(Clock, common.CLOCK, self._on_clock, qos.STREAM)
+        self.create_subscription(String, common.RUN_STATE, self._on_run_state, common.RUN_STATE_SUBSCRIPTION)
         self.create_service(Trigger, "~/cycle_start", self._on_cycle_start)
         self.create_service(SetBool, "~/feed_hold", self._on_feed_hold)
         self.toolpath = self.toolpath_digest = self.feed = None
@@ -64,11 +65,17 @@ class Interpolator(Node):
         self.hold = None                # None | HoldPlan of the current hold
         self.curve = None               # constraint curve for re-plans (computed in a thread)
         self._layout = wire.PoseStampedLayout("workpiece")
+        self.plant_state: dict = {}
         self._state("idle")
 
     # -- documents ------------------------------------------------------------------------------
     def _state(self, state: str, **fields) -> None:
         self.state_pub.publish(String(data=common.state_message(NAME, state, run=self.run, **fields)))
+
+    def _on_run_state(self, msg: String) -> None:
+        state = common.parse_state(msg.data)
+        if state.get("node") == "drive_plant":
+            self.plant_state = state
 
     def _on_toolpath(self, msg: String) -> None:
         from nurbs_cnc.io.toolpath_document import ToolpathDocument
@@ -112,6 +119,10 @@ class Interpolator(Node):
             response.success, response.message = False, f"run {self.run} is still running"
         elif self.stage is None:
             response.success, response.message = False, "not ready: no toolpath with a matching feed profile yet"
+        elif self.plant_state.get("state") in ("armed", "running"):
+            # a new run's references would overtake the ones the plant still executes
+            response.success, response.message = False, (f"the drive plant is still {self.plant_state['state']} "
+                                                         f"(run {self.plant_state.get('run')})")
         elif self.reference_pub.get_subscription_count() == 0:
             response.success, response.message = False, "nobody subscribes tool_reference (inverse_kinematics?)"
         else:

@@ -12,11 +12,10 @@ Parameters: machine, branch ('auto' | 'positive' | 'negative'), check_strokes.
 """
 from __future__ import annotations
 
-from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from std_msgs.msg import String
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from trajectory_msgs.msg import JointTrajectory
 
 from nurbs_cnc.core.errors import NurbsCncError
 from nurbs_cnc.core.kinematics.quaternion import axis_from_quaternion
@@ -44,6 +43,7 @@ class InverseKinematics(Node):
         self.publisher = self.create_publisher(JointTrajectory, common.AXIS_REFERENCE, qos.STREAM)
         self.state_pub = self.create_publisher(String, common.RUN_STATE, qos.LATCHED)
         self._layout = wire.PoseStampedLayout("workpiece")
+        self._trajectory_layouts: dict[int, wire.JointTrajectoryLayout] = {}
         self.create_subscription(PoseStamped, common.TOOL_REFERENCE, self._on_pose, qos.STREAM, raw=True)
         self.create_subscription(String, common.RUN_STATE, self._on_state, common.RUN_STATE_SUBSCRIPTION)
         self.run = 0
@@ -114,18 +114,13 @@ class InverseKinematics(Node):
                 return
 
     def _publish(self, chunk) -> None:
-        msg = JointTrajectory()
-        msg.joint_names = list(self.kinematics.axis_names)
-        t0 = chunk.k0 * self.ts_ns
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t0, convert.NANOSECONDS)
-        points = []
-        for i, (q, v, a) in enumerate(zip(chunk.position.tolist(), chunk.velocity.tolist(),
-                                          chunk.acceleration.tolist())):
-            sec, nsec = divmod(i * self.ts_ns, convert.NANOSECONDS)
-            points.append(JointTrajectoryPoint(positions=q, velocities=v, accelerations=a,
-                                               time_from_start=Duration(sec=sec, nanosec=nsec)))
-        msg.points = points
-        self.publisher.publish(msg)
+        """One JointTrajectory per chunk, written through a fixed CDR layout (wire.py)."""
+        layout = self._trajectory_layouts.get(chunk.n)
+        if layout is None:
+            layout = self._trajectory_layouts[chunk.n] = wire.JointTrajectoryLayout(
+                self.kinematics.axis_names, chunk.n, self.ts_ns)
+        sec, nsec = divmod(chunk.k0 * self.ts_ns, convert.NANOSECONDS)
+        self.publisher.publish(layout.encode(sec, nsec, chunk.position, chunk.velocity, chunk.acceleration))
 
 
 def main(argv=None) -> int:

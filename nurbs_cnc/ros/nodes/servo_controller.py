@@ -39,13 +39,25 @@ class ServoController(Node):
         self.ts_ns = int(round(self.machine.sample_time * 1e9))
         self.diagnostics = Diagnostics(self)
         self.publisher = self.create_publisher(JointState, common.AXIS_EFFORT, qos.STREAM)
-        # raw: the per-step messages are read and written through fixed CDR layouts (wire.py)
-        self.create_subscription(JointState, common.JOINT_STATES, self._on_joint_states, qos.STREAM, raw=True)
-        self.create_subscription(JointTrajectory, common.AXIS_REFERENCE, self._on_reference, qos.STREAM)
+        # run_state first: the plant's "running" is handled before a joint state taken in the same wake-up
         self.create_subscription(String, common.RUN_STATE, self._on_state, common.RUN_STATE_SUBSCRIPTION)
+        # raw: the per-step messages are read and written through fixed CDR layouts (wire.py)
+        self.create_subscription(JointTrajectory, common.AXIS_REFERENCE, self._on_reference, qos.STREAM, raw=True)
+        self.create_subscription(JointState, common.JOINT_STATES, self._on_joint_states, qos.STREAM, raw=True)
         self.refs: dict[int, tuple] = {}
-        self.pending = None
+        # Reference sets: every run's axis_reference starts with the block at k = 0, which opens a
+        # new set (``generation``). A run's step 0 is answered only from a set newer than the one
+        # the previous run started from, so neither the order in which run_state, references and
+        # joint states arrive nor references left over from a stopped run can mix two runs.
+        self.generation = 0
+        self.started_generation = 0
+        # Runs: the plant publishes run_state running (run r) just before the joint state of
+        # step 0, from the same process, so it is here first; a step 0 after it starts run r.
+        self.plant_run = 0
         self.run = 0
+        self.pending = None
+        self._names = None
+        self._trajectories = wire.TrajectoryDecoder(self.ts_ns)
         self._index = None
         self._joint_index = None
         self._joints = None                           # layout of the plant's joint_states
@@ -53,22 +65,28 @@ class ServoController(Node):
 
     def _on_state(self, msg: String) -> None:
         state = common.parse_state(msg.data)
-        if state.get("node") == "interpolator" and state.get("state") == "running" and state.get("run", 0) > self.run:
-            self.run = state["run"]
-            self.stage.reset()
-            self.pending = None
-            # run_state leaves the interpolator before its first pose, and the references need
-            # one more hop (inverse_kinematics), so nothing of the new run is dropped here
-            self.refs.clear()
+        if state.get("node") == "drive_plant" and state.get("state") == "running":
+            self.plant_run = max(self.plant_run, int(state.get("run", 0)))
 
-    def _on_reference(self, msg: JointTrajectory) -> None:
-        if self._index is None:
-            self._index = list(msg.joint_names).index(self.axis)
+    def _on_reference(self, raw: bytes) -> None:
+        stamp_ns, names, q, v, a = self._trajectories.decode(raw)
+        if self._index is None or self._names is not names:
+            try:
+                self._index = list(names).index(self.axis)
+            except ValueError:
+                self.diagnostics.publish(ERROR, "servo", f"axis_reference joint names {list(names)} lack {self.axis!r}")
+                return
+            self._names = names
         j = self._index
-        k0 = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec) // self.ts_ns
-        refs = self.refs
-        for i, p in enumerate(msg.points):
-            refs[k0 + i] = (p.positions[j], p.velocities[j], p.accelerations[j])
+        if q.shape[0] and not (v.shape == a.shape == q.shape):
+            self.diagnostics.publish(ERROR, "servo", f"axis_reference from t = {stamp_ns} ns lacks velocities or "
+                                     "accelerations (the feedforward needs them)")
+            return
+        k0 = stamp_ns // self.ts_ns
+        if k0 == 0:
+            self.generation += 1
+            self.refs.clear()
+        self.refs.update(zip(range(k0, k0 + q.shape[0]), zip(q[:, j].tolist(), v[:, j].tolist(), a[:, j].tolist())))
         if self.pending is not None:
             self._answer(*self.pending)
 
@@ -87,19 +105,26 @@ class ServoController(Node):
             position, velocity = msg.position[j], msg.velocity[j]
         k = (sec * 1_000_000_000 + nsec) // self.ts_ns
         stage = self.stage
+        if k == 0 and (self.plant_run > self.run or stage.last_step > 0):
+            self.run = max(self.run, self.plant_run)          # step 0 of a new run, not a re-sent step 0
+            stage.reset()
+            self.pending = None
         if k == stage.last_step:
             self._send((sec, nsec), stage.last_effort)        # a re-sent state: the same answer
-        elif k == stage.last_step + 1 or k == 0:
-            if k == 0 and stage.last_step >= 0:
-                stage.reset()
+        elif k == stage.last_step + 1:
             self._answer(k, (sec, nsec), position, velocity)
 
     def _answer(self, k, stamp, position, velocity) -> None:
-        ref = self.refs.pop(k, None)
+        if k == 0 and self.generation == self.started_generation:
+            ref = None                                        # this run's references are not here yet
+        else:
+            ref = self.refs.pop(k, None)
         if ref is None:
             self.pending = (k, stamp, position, velocity)
             return
         self.pending = None
+        if k == 0:
+            self.started_generation = self.generation
         try:
             effort = self.stage.answer(k, ref, (position, velocity))
         except Exception as error:  # noqa: BLE001 - a controller fault must reach /diagnostics
