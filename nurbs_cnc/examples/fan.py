@@ -14,29 +14,30 @@ turns are smooth and of a chosen size: kappa(s) is a Gaussian bump of area dphi 
 the rib's angle at the arc) and -90 deg) plus Gaussian-smoothed steps of -1/R on the outer arc and
 -1/18 mm on the pivot corner; heading and position are its integrals. Every turn peaks at
 ``TURN_CURVATURE`` = 0.3 1/mm (a rounding radius of ~3 mm): with the feed study's V_max 200, A 4905,
-J 5e4 and Table 4.2's drives, Eq. 4.77 caps the feed at 19.5 mm/s on a circle of that curvature (the
-x drive's jerk 1e5 less J_max's share is eaten by 3 kappa f A_max), the thesis' 20 mm/s; the
+J 5e4 and Table 4.2's drives, Eq. 4.77 caps the feed at 19.5 mm/s on a circle of that curvature
+(mostly through its 3 |Q_ss| f A_max term: A_max turned by the curvature), the thesis' 20 mm/s; the
 curvature rule (k* = 2) would allow 174 mm/s, the chord rule (1 um at 1 ms) 163 mm/s. Sharper turns
 would be slower than the thesis (1 1/mm: 5.9 mm/s), gentler ones faster. The pivot corner (0.056
 1/mm) is the fifth, mild slow-down of Fig. 4.17's "smaller curve".
 
 Points: 45 per half (the middle one, on the axis, shared), 89 in all, z = 0, placed where a density
-is integrated evenly: the larger of sqrt(|kappa| / 8 e) (chords of equal sagitta e), 1 / 11 mm on the
-straight pieces and 1 / 3 mm at the free ends (the fit fixes only the end point, and at alpha = 1e-13
-a sparsely sampled last span could curl), normalized to 44 intervals. Spacing: 1.3 mm at the turns
-to 10.7 mm on the edges. The data span 125.8 x 124.5 mm centred on the X-Y table's (150, 150) mm,
-> 87 mm from every stroke end; the polyline is 601.76 mm. The first half shifted to the origin and
-scaled to 370 mm wide is the 45-point, 370 x 183 mm path of the thesis' fit study (``fan_half``).
+is integrated evenly: the larger of sqrt(|kappa| / 8 e) (chords of equal sagitta e) and 1 / 12 mm,
+normalized to 44 intervals. Spacing: 1.2 mm at the turns to 10.9 mm on the edges. The data span
+125.8 x 124.5 mm centred on the X-Y table's (150, 150) mm, > 87 mm from every stroke end; the
+polyline is 601.79 mm. The first half shifted to the origin and scaled to 370 mm wide is the
+45-point, 370 x 183 mm path of the thesis' fit study (``fan_half``).
 
-Fit: quintic, e_max = 0.02 mm (no chord tolerance), gamma = 1, beta = 1e3, alpha = 1e-13 ->
-54 control points, 601.945 mm, curvature peaks 0.32-0.34 1/mm. The thesis' alpha = 1e-8 cannot
-hold turns of this size: with u in [0, 1] on a 600 mm path, C_uuu = L^3 C_sss and the jerk
-objective of a turn of radius rho and angle theta is ~L^5 theta / rho^3, so alpha = 1e-8 weighs a
-3 mm turn at ~5e4 against point errors of 4e-4 mm^2. With all 89 control points allowed the fit
-then rounds the turns to 0.14 1/mm and misses the data by 1.85 mm (its best, at 47 control points:
-more make it worse); 1e-10 still misses by 0.28 mm and 1e-12 by 0.029 mm at 89 control points (the
-jerk weight, not the knots, sets the error); 1e-13 is the largest decade that holds 0.02 mm (0.013
-mm at 89). See test/core/fitting/test_examples.py.
+Fit: quintic, e_max = 0.02 mm (no chord tolerance), gamma = 1, beta = 1e3, alpha = 1e-13, the
+thesis' C2 start, and at the end, besides the end point, the start's first-order condition: C'(u_m) =
+S_c t (the rib's direction at the chord-length speed S_c = the polyline length). Without it the free
+last span's parameter speed sinks to 0.2 S_c over the 49 passes of parameter correction, and every
+interpolator's error gathers there. -> 55 control points, 601.952 mm, curvature peaks 0.31-0.33
+1/mm. The thesis' alpha = 1e-8 cannot hold turns of this size: with u in [0, 1] on a 600 mm path,
+C_uuu = L^3 C_sss and the jerk objective of a turn of radius rho and angle theta is ~L^5 theta /
+rho^3, so alpha = 1e-8 weighs a 3 mm turn at ~5e4 against point errors of 4e-4 mm^2. With all 89
+control points the fit then rounds the turns to 0.15 1/mm and misses the data by 2.0 mm; 1e-12
+still misses by 0.025 mm (the jerk weight, not the knots, sets the error); 1e-13 is the largest
+decade that holds 0.02 mm (0.014 mm at 89 control points). See test/core/fitting/test_examples.py.
 """
 from __future__ import annotations
 
@@ -55,7 +56,7 @@ RIB_START = 38.7                   # inner end of the ribs from the pivot, mm (s
 CORNER_RADIUS = 18.0               # rounded pivot corner, mm
 TURN_CURVATURE = 0.3               # peak curvature of each turn, 1/mm
 STEP_WIDTH = 2.0                   # Gaussian width smoothing the arc and corner curvature steps, mm
-SAGITTA, SPACING_MAX, SPACING_END, END_LENGTH = 0.07, 11.0, 3.0, 10.0   # point density, mm
+SAGITTA, SPACING_MAX = 0.07, 12.0   # point density, mm
 POINTS_PER_HALF = 45
 CENTRE = np.array([150.0, 150.0])  # the middle of the X-Y table's 300 mm strokes
 FIT = dict(degree=5, gamma=1.0, beta=1.0e3, alpha=1.0e-13, tol_position=0.02, tol_chord=None)
@@ -103,8 +104,7 @@ def _layout() -> tuple[np.ndarray, np.ndarray]:
     # The rib's angle at the outer arc that puts the end of the half on the axis (heading +90 deg).
     theta_e = brentq(lambda t: _curve(t)[2][-1, 1], 1e-3, 0.3, xtol=1e-14)
     s, kappa, xy, turns = _curve(theta_e)
-    density = np.maximum.reduce([np.full(s.size, 1.0 / SPACING_MAX), np.sqrt(np.abs(kappa) / (8.0 * SAGITTA)),
-                                 np.exp(-s / END_LENGTH) / SPACING_END])
+    density = np.maximum(1.0 / SPACING_MAX, np.sqrt(np.abs(kappa) / (8.0 * SAGITTA)))
     cumulative = cumulative_simpson(density, x=s, initial=0.0)
     sk = np.interp(np.linspace(0.0, cumulative[-1], POINTS_PER_HALF), cumulative, s)
     half = np.column_stack([np.interp(sk, s, xy[:, 0]), np.interp(sk, s, xy[:, 1])])
@@ -140,10 +140,20 @@ def cl_data():
     return CLData(positions=positions(), source_id=NAME)
 
 
+def end_condition():
+    """C'(u_m) = S_c t at the last point: the rib's direction t at the chord-length speed S_c."""
+    from nurbs_cnc.core.fitting import DerivativeConstraint
+
+    q = positions()
+    chords = np.diff(q, axis=0)
+    t = chords[-1] / np.linalg.norm(chords[-1])
+    return DerivativeConstraint(index=q.shape[0] - 1, order=1, value=tuple(np.linalg.norm(chords, axis=1).sum() * t))
+
+
 def fit_options():
     from nurbs_cnc.core.fitting import FitOptions
 
-    return FitOptions(**FIT)
+    return FitOptions(**FIT, constraints=(end_condition(),))
 
 
 def fit(progress=None):

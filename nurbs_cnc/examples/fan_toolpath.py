@@ -7,8 +7,8 @@
 from __future__ import annotations
 
 NAME = "fan_toolpath"
-DESCRIPTION = ("Fan-shaped X-Y toolpath fitted: quintic, 54 control points, 601.9 mm, four sharp turns "
-               "(curvature peaks 0.32-0.34 1/mm), alpha 1e-13; with arc-length table")
+DESCRIPTION = ("Fan-shaped X-Y toolpath fitted: quintic, 55 control points, 602.0 mm, four sharp turns "
+               "(curvature peaks 0.31-0.33 1/mm), alpha 1e-13; with arc-length table")
 
 
 def document():

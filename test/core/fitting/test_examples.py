@@ -79,8 +79,11 @@ def test_fan_data_and_fit_shape():
     peaks, _ = find_peaks(kappa, height=0.15, distance=2000)
     assert peaks.size == 4
     assert np.all((kappa[peaks] >= 0.3) & (kappa[peaks] <= 0.4)), kappa[peaks]
-    fit_u = _foot_parameters(tip, q)[fan.turn_indices()]
-    np.testing.assert_allclose(u[peaks], fit_u, atol=2e-3)
+    # ... within 1.5 mm along the path of the turn points (the data point nearest each peak of the
+    # data's own curvature).
+    table = doc.arc_length
+    along = np.interp(np.concatenate([u[peaks], _foot_parameters(tip, q)[fan.turn_indices()]]), table.u, table.s)
+    np.testing.assert_allclose(along[:4], along[4:], atol=1.5)
     away = np.ones(u.size, bool)
     for p in peaks:
         away[max(p - 6000, 0): p + 6000] = False
@@ -99,8 +102,8 @@ def test_fan_data_and_fit_shape():
 def test_thesis_jerk_weight_cannot_hold_the_fan_turns():
     """Why the fan is fitted with alpha = 1e-13, not the thesis' 1e-8 (fan.py): the jerk weight,
     not the number of control points, limits the error. With every data point as a control point
-    the best alpha = 1e-8 fit misses the data by > 1 mm and rounds the 0.3 1/mm turns below 0.2;
-    at 1e-12 the error still stays above e_max, while 1e-13 holds it."""
+    the alpha = 1e-8 fit misses the data by > 1 mm and rounds the 0.3 1/mm turns below 0.2; at
+    1e-12 the error stays above e_max on a floor it reaches at 65 control points; 1e-13 holds it."""
     cl, options = fan.cl_data(), fan.fit_options()
     u = np.linspace(0, 1, 100001)
     best = {}
@@ -110,9 +113,10 @@ def test_thesis_jerk_weight_cannot_hold_the_fan_turns():
         print(f"alpha {alpha:g}: best max error {result.report.max_error:.4f} mm at {result.report.control_points} "
               f"control points, peak curvature {result.tool_tip.curvature(u).max():.3f} 1/mm")
     assert best[1e-8].report.max_error > 1.0 and best[1e-8].tool_tip.curvature(u).max() < 0.2
-    history = [h.max_error for h in best[1e-8].report.history]
-    assert history[-1] > min(history)                        # more control points make it worse
     assert best[1e-12].report.max_error > options.tol_position
+    # A floor: the last 24 of the 89 control points leave the error where it is.
+    floor = [h.max_error for h in best[1e-12].report.history if h.control_points >= 65]
+    assert len(floor) >= 20 and max(floor) < 1.05 * min(floor)
     assert best[1e-13].report.max_error < 0.75 * options.tol_position
 
 
