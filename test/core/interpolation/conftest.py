@@ -4,7 +4,8 @@
   four-blade rose, 125 x 125 mm, 605.5 mm long, 55 control points, whose four blade tips are its
   sharpest turns. Its turns are gentle enough (0.08 1/mm) for Eq. 4.93 to measure the interpolators
   rather than the chord over 2 Ts; natural interpolation fluctuates by 35 % on it, as in Table 4.1.
-  (The fitter's fan, ``nurbs_cnc.examples.fan_toolpath``, has turns of 29 1/mm; see test_study.py.)
+  (The fitter's fan, ``nurbs_cnc.examples.fan_toolpath``, has turns of 0.3 1/mm and a less even
+  parameterization; see test_study.py.)
 * ``spiral_toolpath``: the tool tip of Eq. 4.96 over u in [0, 4 pi] (seed length note), 100 points
   linear in u, 21 control points (Sec. 4.7).
 * ``displacement``: s(k) of the feed engineer's rest-to-rest limited-jerk profile at constant feed.

@@ -1,21 +1,32 @@
 """The feed-fluctuation study of Sec. 4.7 (Table 4.1, Fig. 4.14) and the spiral's segments.
 
 Set-up of Table 4.1: constant 50 mm/s, A = 4905 mm/s^2, J = 5e4 mm/s^3, Ts = 1 ms, limited-jerk
-rest-to-rest profile (the feed engineer's planner), eps_S = 1e-12.
+rest-to-rest profile (the feed engineer's planner), eps_S = 1e-12; Eq. 4.93-4.94 against the
+commanded feed, as the thesis measures.
 
 Two fans:
 
 * the fitter's fan (``nurbs_cnc.examples.fan_toolpath``, the project's stand-in for the thesis' 89
-  points) has turns of curvature ~29 1/mm. At 0.05 mm per step Eq. 4.93 then measures the chord over
-  2 Ts, and even the exact arc-length interpolation "fluctuates" by ~10 % there. The methods are
-  compared against the exact interpolation measured the same way (``reference_positions``);
-* the fan-like rose of conftest.py has gentle turns (0.08 1/mm), on which Eq. 4.93 is compared with
-  the commanded feed exactly as the thesis does.
+  points: quintic, 55 control points, turns of 0.3 1/mm). Eq. 4.93's own error on it (the exact
+  arc-length interpolation against the commanded feed) is 0.0045 %, so it measures the interpolators.
+  The Taylor methods come out as in the thesis (taylor1 mean 0.048 % vs 0.049 %, taylor2 max 0.0028
+  % vs 0.00285 %, both at the turns); natural interpolation fluctuates twice as much (65 / 23 % vs
+  35 / 10 %), and the feed correction polynomial is ~15x worse at each eps_MSE (fcp(1e-8) mean
+  0.40 % vs 0.025 %, fcp(1e-12) max 0.081 % vs 0.0048 %). Both measure how far u(s) is from
+  linear: the fitter's parameter correction leaves |C'(u)| between 0.35 and 1.58 times S, with a
+  dip ~10 mm long at every turn (chord-length parameters on the same knots give 0.87-1.18), and
+  a 7th-order segment that meets the MSE of Eq. 4.17 on average still misses the slope of u(s)
+  across such a dip. So two of the thesis' orderings do not hold here: taylor1 > fcp(1e-8) (the
+  1e-8 polynomial is 8x worse in mean) and fcp(1e-12) ~ taylor2 (24x in mean); asserted instead:
+  the fcp rows fall with eps_MSE and reach the thesis' fcp(1e-12) level (max < 0.01 %) at
+  eps_MSE = 1e-15. The Taylor rows' maxima leave out the step that closes a Taylor run's end gap
+  (the interpolator lands the last sample on u_m: taylor2 jumps by 0.33 % there; the thesis' runs
+  do not close it).
+* the fan-like rose of conftest.py has gentle turns (0.08 1/mm) and a smooth parameterization;
+  there every ordering of Table 4.1 holds, but taylor1 > fcp(1e-8) (see the report in the output).
 
-Orderings asserted (Table 4.1): natural >> taylor1; taylor2 << taylor1; fcp(1e-8) >= fcp(1e-10) >>
-fcp(1e-12); fcp(1e-12) ~ taylor2 (means within a factor 5); taylor-knots ~ taylor2. Not asserted:
-taylor1 > fcp(1e-8) - on every toolpath here the 1e-8 polynomial (RMS error up to 1e-4 in u, i.e.
-~0.06 mm along a 600 mm path) is worse than first-order Taylor (see the report in the test output).
+Orderings asserted on both: natural >> taylor1; taylor2 << taylor1; fcp(1e-8) >= fcp(1e-10) >>
+fcp(1e-12); taylor-knots ~ taylor2; fcp(1e-12) ~ taylor2 (means within a factor 5) on the rose.
 """
 from __future__ import annotations
 
@@ -24,82 +35,101 @@ import pytest
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
-from nurbs_cnc.core.interpolation import Interpolator, arc_length_inverse, feed_fluctuation, fit_feed_correction
+from nurbs_cnc.core.interpolation import (Interpolator, InterpolationStatus, arc_length_inverse, feed_fluctuation,
+                                          fit_feed_correction)
 
 FAN = dict(feed=50.0, A=4905.0, J=5.0e4, Ts=1e-3)       # Sec. 4.7, seed fan_toolpath.interpolation_study
 SPIRAL = dict(feed=84.0, A=1000.0, J=1.0e4, Ts=1e-3)    # Sec. 4.7: tangential limits, peak feed of Fig. 4.21
 CASES = (("natural", None), ("taylor1", None), ("taylor2", None), ("taylor-knots", None),
          ("fcp", 1e-8), ("fcp", 1e-10), ("fcp", 1e-12))
+THESIS = {"taylor1": (0.24, 0.049), "taylor2": (0.00285, 0.000158), "fcp(1e-12)": (0.0048, 0.00081)}  # Table 4.1
 
 
-def _study(spline, table, s, feed, exact_reference: bool):
-    reference = Interpolator(spline, table, "natural").exact_positions(s) if exact_reference else None
+def _study(spline, table, s, feed, cases=CASES):
     rows = {}
-    for method, eps in CASES:
+    for method, eps in cases:
         result = Interpolator(spline, table, method, eps_mse=eps).interpolate(s)
-        stats = result.fluctuation(FAN["Ts"], feed, reference)
+        stats = result.fluctuation(FAN["Ts"], feed)
+        percent = np.abs(stats.percent)
+        # The interpolator closes a Taylor run's end gap in its last step (the last central difference).
+        path = percent[:-1] if result.status is InterpolationStatus.END_CORRECTED else percent
         key = method if eps is None else f"fcp({eps:g})"
-        rows[key] = dict(max=stats.max_percent, mean=stats.mean_percent,
+        rows[key] = dict(max=stats.max_percent, mean=stats.mean_percent, path_max=float(path.max()),
                          segments=result.details.get("segments"), status=result.status.value)
-    floor = None
-    if reference is not None:
-        floor = feed_fluctuation(reference, s, FAN["Ts"], feed).max_percent
-    return rows, floor
+    return rows
 
 
 def _report(title, rows, floor=None):
-    lines = [title] + [f"  {k:<13} max {v['max']:.4g} %  mean {v['mean']:.4g} %"
+    lines = [title] + [f"  {k:<13} max {v['max']:.4g} % (path {v['path_max']:.4g} %)  mean {v['mean']:.4g} %"
                        + (f"  ({v['segments']} segments)" if v["segments"] else "") for k, v in rows.items()]
     if floor is not None:
         lines.append(f"  exact interpolation under Eq. 4.93 vs the commanded feed: max {floor:.4g} %")
     print("\n".join(lines))
 
 
-def _assert_table_4_1_ordering(rows):
+def _assert_common_ordering(rows):
     mean = {k: v["mean"] for k, v in rows.items()}
-    peak = {k: v["max"] for k, v in rows.items()}
-    assert mean["natural"] >= 10 * mean["taylor1"]                     # natural >> taylor1
-    assert mean["taylor2"] * 5 <= mean["taylor1"]                      # 2nd order >> 1st order
+    peak = {k: v["path_max"] for k, v in rows.items()}
+    assert mean["natural"] >= 10 * mean["taylor1"] and peak["natural"] >= 10 * peak["taylor1"]   # natural >> taylor1
+    assert mean["taylor2"] * 5 <= mean["taylor1"] and peak["taylor2"] * 5 <= peak["taylor1"]     # 2nd >> 1st order
     assert mean["fcp(1e-08)"] >= mean["fcp(1e-10)"] >= 3 * mean["fcp(1e-12)"]
     assert peak["fcp(1e-08)"] >= peak["fcp(1e-10)"] >= 3 * peak["fcp(1e-12)"]
-    assert 0.2 <= mean["fcp(1e-12)"] / mean["taylor2"] <= 5.0          # fcp(1e-12) ~ taylor2
     assert 0.5 <= mean["taylor-knots"] / mean["taylor2"] <= 2.0
     segments = [rows[f"fcp({e:g})"]["segments"] for e in (1e-8, 1e-10, 1e-12)]
     assert segments == sorted(segments) and segments[0] < segments[-1]
 
 
 @pytest.fixture(scope="module")
-def fitters_fan_study(displacement):
+def fitters_fan():
     from nurbs_cnc.examples import fan_toolpath
 
     document = fan_toolpath.document()
-    table = document.arc_length
+    return document.spline(), document.arc_length
+
+
+@pytest.fixture(scope="module")
+def fitters_fan_study(fitters_fan, displacement):
+    spline, table = fitters_fan
     s = displacement(table.length, FAN["feed"], FAN["A"], FAN["J"], FAN["Ts"])
-    return _study(document.spline(), table, s, FAN["feed"], exact_reference=True)
+    exact = Interpolator(spline, table, "natural").exact_positions(s)
+    floor = feed_fluctuation(exact, s, FAN["Ts"], FAN["feed"]).max_percent
+    return _study(spline, table, s, FAN["feed"]), floor, s
 
 
 @pytest.fixture(scope="module")
 def gentle_fan_study(fan_toolpath, fan_displacement):
     curve, table = fan_toolpath
-    return _study(curve, table, fan_displacement, FAN["feed"], exact_reference=False)
+    return _study(curve, table, fan_displacement, FAN["feed"])
 
 
-def test_table_4_1_on_the_fitters_fan(fitters_fan_study):
-    rows, floor = fitters_fan_study
-    _report("fitter's fan, against the exact interpolation:", rows, floor)
-    _assert_table_4_1_ordering(rows)
-    # Eq. 4.93's own floor on turns of ~29 1/mm: the exact motion already deviates by > 1 %.
-    assert floor > 1.0
-    assert rows["natural"]["max"] >= 3 * rows["taylor1"]["max"]
+def test_table_4_1_on_the_fitters_fan(fitters_fan_study, fitters_fan):
+    rows, floor, s = fitters_fan_study
+    _report("fitter's fan, Eq. 4.93-4.94 against the commanded feed:", rows, floor)
+    _assert_common_ordering(rows)
+    # Eq. 4.93 itself: the exact motion through turns of 0.3 1/mm deviates by less than 0.01 %.
+    assert floor < 0.01
+    assert rows["natural"]["max"] >= 10 * rows["taylor1"]["max"]                # natural >= 10x taylor1
+    # The Taylor rows at the thesis' level (Table 4.1).
+    assert 0.5 <= rows["taylor1"]["mean"] / THESIS["taylor1"][1] <= 2.0
+    assert rows["taylor1"]["path_max"] <= 2.5 * THESIS["taylor1"][0]
+    assert rows["taylor2"]["path_max"] < 0.01 and rows["taylor2"]["mean"] <= 2.5 * THESIS["taylor2"][1]
+    # The feed correction polynomial (module docstring): fcp(1e-8) >= fcp(1e-10) >> fcp(1e-12) above,
+    # and eps_MSE = 1e-15 reaches the thesis' fcp(1e-12) level.
+    spline, table = fitters_fan
+    tight = _study(spline, table, s, FAN["feed"], cases=(("fcp", 1e-15),))["fcp(1e-15)"]
+    print(f"  fcp(1e-15)    max {tight['max']:.4g} %  mean {tight['mean']:.4g} %  ({tight['segments']} segments)")
+    assert tight["max"] < 0.01 and 5 * tight["mean"] <= rows["fcp(1e-12)"]["mean"]
+    assert tight["segments"] > rows["fcp(1e-12)"]["segments"]
 
 
 def test_table_4_1_on_a_gentle_fan(gentle_fan_study):
-    rows, _ = gentle_fan_study
+    rows = gentle_fan_study
     _report("fan-like rose, Eq. 4.93-4.94 against the commanded feed:", rows)
-    _assert_table_4_1_ordering(rows)
-    assert rows["fcp(1e-12)"]["max"] < 0.01                            # Table 4.1: 0.0048 %
+    _assert_common_ordering(rows)
+    assert 0.2 <= rows["fcp(1e-12)"]["mean"] / rows["taylor2"]["mean"] <= 5.0  # fcp(1e-12) ~ taylor2
+    assert rows["fcp(1e-12)"]["max"] < 0.01                                     # Table 4.1: 0.0048 %
     assert rows["natural"]["max"] >= 10 * rows["taylor1"]["max"]
-    assert 25.0 <= rows["natural"]["max"] <= 50.0                      # Table 4.1: 35 %
+    assert 25.0 <= rows["natural"]["max"] <= 50.0                               # Table 4.1: 35 %
 
 
 @pytest.mark.parametrize("which", ["fitter", "conftest"])
