@@ -1,6 +1,6 @@
 """Interpolation benchmark (thesis Sec. 4.7, Table 4.1 'Computation Time').
 
-On the fitter's fan (``nurbs_cnc.examples.fan_toolpath``: quintic, 52 control points, 602 mm) along
+On the fitter's fan (``nurbs_cnc.examples.fan_toolpath``: quintic, 55 control points, 602 mm) along
 the Table 4.1 profile (50 mm/s, A = 4905, J = 5e4, Ts = 1 ms), in one run:
 
 * per-step cost of every method's stepper (the 1 kHz interpolator node's call), us;
