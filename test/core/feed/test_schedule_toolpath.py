@@ -1,14 +1,17 @@
 """Scheduling real toolpaths through the geometry and kinematics cores: the 5-axis spiral of
-Eq. 4.96 (Sec. 4.7) on the table-tilter, and the extreme-knot curve on the X-Y table. The axis
-references are sampled at 1 ms and differentiated numerically as in Eq. 4.93-4.94."""
+Eq. 4.96 (Sec. 4.7) on the table-tilter, the fitted fan (the feed study of Figs. 4.16-4.17) and the
+extreme-knot curve on the X-Y table. The axis references are sampled at 1 ms and differentiated
+numerically as in Eq. 4.93-4.94."""
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 import pytest
 from scipy.integrate import quad
 from scipy.interpolate import make_lsq_spline
 
-from nurbs_cnc.core.feed import FeedLimits, ScheduleStatus
+from nurbs_cnc.core.feed import CONSTRAINTS, FeedLimits, ScheduleStatus
 from nurbs_cnc.core.feed.schedule import schedule_toolpath, toolpath_constraint_curve
 from nurbs_cnc.core.geometry import arc_length_inverse
 from nurbs_cnc.core.geometry import DoubleSpline, NurbsCurve, arc_length
@@ -19,6 +22,7 @@ from nurbs_cnc.io.toolpath_document import ToolpathDocument
 from .conftest import check_planned
 
 SPIRAL = dict(duration_s=4.19, max_feed=84.0)          # thesis result, Fig. 4.21 (seed_cases.yaml)
+THESIS_FAN = dict(cycle_time_s=6.795, sharp_feed=20.0, length_mm=601.371)   # Sec. 4.7 (seed_cases.yaml)
 TOOL_AXIS_MM = 10.0
 
 
@@ -113,36 +117,77 @@ def test_arc_length_inverse_matches_quadrature(spiral):
     assert u[0] == curve.domain[0] and u[-1] == pytest.approx(curve.domain[1], abs=1e-14)
 
 
-def fan_stand_in() -> ToolpathDocument:
-    """The thesis does not list the fan's 89 points: a four-petal rose of the same 125 mm size and
-    about the same length (605.5 mm vs 602.075 mm), quintic with 55 control points (Sec. 4.7)."""
-    theta = np.pi / 4 + np.linspace(0.0, 2.0 * np.pi, 4001)
-    r = 62.5 * np.cos(2.0 * theta)
-    P = np.column_stack([150.0 + r * np.cos(theta), 150.0 + r * np.sin(theta)])
-    d = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))])
-    knots = np.concatenate([np.zeros(6), np.linspace(0.0, 1.0, 51)[1:-1], np.ones(6)])
-    tip = NurbsCurve(make_lsq_spline(d / d[-1], P, knots, k=5).c, knots, 5)
-    return ToolpathDocument.from_spline(DoubleSpline(tip), source="fan_stand_in", arc_length=arc_length(tip, 1e-12))
+FAN_LIMITS = FeedLimits(V_max=200.0, A_max=4905.0, J_max=5.0e4, chord_error=1e-3, Ts=1e-3, k_star=2.0)   # Sec. 4.7
 
 
-@pytest.mark.parametrize("scales", [None, (1.0,)])
-def test_fan_stand_in_feed_study(scales):
-    """Sec. 4.7 feed study limits (V_max 200, A 4905, J 5e4, ER 1 um, k* 2) on the X-Y table: no
-    drive limit is exceeded at 1 ms, with the ladder and with the thesis' curve alone."""
-    document = fan_stand_in()
-    machine = load_machine("xy_table")
-    extra = {} if scales is None else {"scales": scales}
-    limits = FeedLimits(V_max=200.0, A_max=4905.0, J_max=5.0e4, chord_error=1e-3, Ts=1e-3, k_star=2.0, **extra)
-    result = schedule_toolpath(document, machine, limits)
+def turn_displacements(document, height: float = 0.15) -> np.ndarray:
+    """s [mm] of the tool tip's curvature peaks above ``height`` 1/mm (the fan's four turns)."""
+    from scipy.signal import find_peaks
+
+    tip, table = document.spline().tool_tip, document.arc_length
+    u = np.linspace(*tip.domain, 200001)
+    peaks, _ = find_peaks(tip.curvature(u), height=height, distance=2000)
+    return np.interp(u[peaks], table.u, table.s)
+
+
+@pytest.fixture(scope="module")
+def fan_schedules():
+    """The fitted fan (nurbs_cnc.examples.fan_toolpath) on the X-Y table with the Sec. 4.7 feed
+    study limits, with the scale ladder and with the thesis' curve alone (scales = (1,))."""
+    from nurbs_cnc.examples import fan_toolpath
+
+    document, machine = fan_toolpath.document(), load_machine("xy_table")
+    runs = {"ladder": FAN_LIMITS, "thesis": dataclasses.replace(FAN_LIMITS, scales=(1.0,))}
+    return document, machine, {name: schedule_toolpath(document, machine, limits) for name, limits in runs.items()}
+
+
+def feed_at(profile, s_query, Ts: float = 1e-3) -> np.ndarray:
+    _, s = profile.sample(Ts)
+    t = np.arange(s.size) * Ts
+    return profile.f(t[np.searchsorted(s, s_query)])
+
+
+@pytest.mark.parametrize("which", ["ladder", "thesis"])
+def test_fan_feed_study_keeps_every_drive_limit(fan_schedules, which):
+    """Sec. 4.7: 'none of the axes exceeded the specified kinematic velocity, acceleration and jerk
+    limits' - checked on the 1 ms axis references by Eq. 4.93-4.94."""
+    document, machine, results = fan_schedules
+    result = results[which]
     check_planned(result)
     assert result.status is ScheduleStatus.OK
     _, v, a, j = axis_references(document, machine, result.profile, 1e-3)
     for kind, ratio in usage(machine, v, a, j).items():
-        assert ratio.max() <= 1.01, kind
-    # The thesis' curve reserves A_max and J_max everywhere, so it is the slower of the two.
-    if scales is not None:
-        assert result.duration > schedule_toolpath(document, machine, FeedLimits(
-            V_max=200.0, A_max=4905.0, J_max=5.0e4, chord_error=1e-3, Ts=1e-3, k_star=2.0)).duration
+        assert ratio.max() <= 1.01, f"{kind}: {dict(zip(machine.axis_names, np.round(ratio, 4)))}"
+
+
+def test_fan_feed_study_against_the_thesis(fan_schedules):
+    """Figs. 4.16-4.17: the constraint curve is dominated by the drives' jerk constraints, four
+    low-feed segments sit at the sharp curves, 20 mm/s there, 6.795 s in all. The thesis' curve
+    alone (A_max, J_max reserved everywhere) reproduces that on the fitted fan; the ladder, which
+    lets each plateau choose gentler transitions, is faster within the same drive limits."""
+    document, machine, results = fan_schedules
+    thesis, ladder = results["thesis"], results["ladder"]
+    turns = turn_displacements(document)
+    assert turns.size == 4
+    at_turns = {name: feed_at(result.profile, turns) for name, result in results.items()}
+    print(f"\nfan feed study: thesis' curve {thesis.duration:.3f} s (thesis {THESIS_FAN['cycle_time_s']} s), "
+          f"turn feeds {np.round(at_turns['thesis'], 1)} mm/s (thesis {THESIS_FAN['sharp_feed']}); "
+          f"ladder {ladder.duration:.3f} s, turn feeds {np.round(at_turns['ladder'], 1)} mm/s; "
+          f"length {thesis.profile.length:.3f} mm (thesis {THESIS_FAN['length_mm']})")
+    assert thesis.duration == pytest.approx(THESIS_FAN["cycle_time_s"], rel=0.05)
+    assert np.all(np.abs(at_turns["thesis"] - THESIS_FAN["sharp_feed"]) <= 5.0)
+    # Where the thesis' curve drops below the study's 50 mm/s: four stretches, one per turn, bound
+    # by the jerk constraint (Eq. 4.77) - so constant 50 mm/s would break it at the four turns.
+    curve = thesis.curve
+    low = curve.ladder[0] < 50.0
+    starts, ends = np.flatnonzero(np.diff(low.astype(int)) == 1) + 1, np.flatnonzero(np.diff(low.astype(int)) == -1)
+    assert starts.size == ends.size == 4
+    for turn, i0, i1 in zip(turns, starts, ends):
+        assert curve.s[i0] < turn < curve.s[i1]
+    assert np.all(np.array(CONSTRAINTS)[curve.active[low]] == "jerk")
+    # The ladder: same limits, faster, and faster through every turn.
+    assert ladder.duration < 0.8 * thesis.duration
+    assert np.all(at_turns["ladder"] > 2.0 * at_turns["thesis"])
 
 
 def test_xy_extreme_knot_curve():
