@@ -1,8 +1,8 @@
 """Feed scheduling benchmark (thesis Sec. 4.7): cycle time and schedule compute time.
 
-For the 5-axis spiral of Eq. 4.96 and a stand-in for the fan (the thesis does not list its 89
-points; a four-petal rose of the same 125 mm x 125 mm size and ~602 mm length, quintic with 55
-control points as in Sec. 4.7), in one run:
+For the 5-axis spiral of Eq. 4.96 and the fitted fan (``nurbs_cnc.examples.fan_toolpath``, the
+project's stand-in for the thesis' unpublished 89 points: 125 x 125 mm, 602 mm, quintic with 55
+control points, four turns of 0.3 1/mm), in one run:
 
 * cycle time of our limited-jerk and smooth profiles,
 * against TOPP-RA (toppra; same drive velocity / acceleration limits, V_max and A_max on the
@@ -12,7 +12,9 @@ control points as in Sec. 4.7), in one run:
 * with the thesis' constraint curve alone (transitions always at A_max, J_max; scales = (1,)),
 * against the thesis' reported figures,
 * the schedule compute time (constraint curve + planning; the thesis: 7.61 s in MATLAB, fan),
-* the largest drive usage of the 1 ms axis references (numerical derivatives, Eq. 4.93-4.94).
+* the largest drive usage of the 1 ms axis references (numerical derivatives, Eq. 4.93-4.94),
+* for the fan, the feed at its four turns (thesis: 20 mm/s) and constant-feed times at 20 and 50
+  mm/s (thesis: 30.16 s and 12.17 s).
 
 Targets: <= 1.5x TOPP-RA with jerk honoured; spiral schedule < 1 s.
 Run: .venv/bin/python test/benchmarks/bench_feed.py
@@ -37,7 +39,8 @@ from nurbs_cnc.io.toolpath_document import ToolpathDocument
 
 THESIS = {
     "spiral": {"duration_s": 4.19},
-    "fan": {"duration_s": 6.795, "constant_20_s": 30.16, "constant_50_s": 12.17, "matlab_schedule_s": 7.61},
+    "fan": {"duration_s": 6.795, "constant_20_s": 30.16, "constant_50_s": 12.17, "matlab_schedule_s": 7.61,
+            "sharp_feed": 20.0},
 }
 
 
@@ -59,15 +62,25 @@ def spiral_document() -> ToolpathDocument:
 
 
 def fan_document() -> ToolpathDocument:
-    """Four-petal rose r = a cos 2 theta, a = 62.5 mm, centred in the X-Y table; 55 control points."""
-    theta = np.pi / 4 + np.linspace(0.0, 2.0 * np.pi, 4001)
-    r = 62.5 * np.cos(2.0 * theta)
-    P = np.column_stack([150.0 + r * np.cos(theta), 150.0 + r * np.sin(theta)])
-    d = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))])
-    knots = _knots(55, 5)
-    tip = NurbsCurve(make_lsq_spline(d / d[-1], P, knots, k=5).c, knots, 5)
-    return ToolpathDocument.from_spline(DoubleSpline(tip), source="fan_stand_in_rose",
-                                        arc_length=arc_length(tip, 1e-12))
+    """The fitted fan example (cached fit, arc-length table at 1e-12)."""
+    from nurbs_cnc.examples import fan_toolpath
+
+    return fan_toolpath.document()
+
+
+def turn_displacements(document, height: float = 0.15) -> np.ndarray:
+    """s [mm] of the tool tip's curvature peaks above ``height`` 1/mm."""
+    from scipy.signal import find_peaks
+
+    tip, table = document.spline().tool_tip, document.arc_length
+    u = np.linspace(*tip.domain, 200001)
+    peaks, _ = find_peaks(tip.curvature(u), height=height, distance=2000)
+    return np.interp(u[peaks], table.u, table.s)
+
+
+def feed_at(profile, s_query, Ts: float = 1e-3) -> np.ndarray:
+    _, s = profile.sample(Ts)
+    return profile.f(Ts * np.searchsorted(s, s_query))
 
 
 CASES = {
@@ -161,12 +174,21 @@ def main() -> None:
             usage = drive_usage(document, machine, result.profile, machine.sample_time)
             print(f"{name:8s} {label:22s} {result.duration:8.3f} {topp:8.3f} {result.duration / topp:6.2f} "
                   f"{constant.duration:8.3f} {THESIS[name]['duration_s']:7.3f} {cpu:9.3f} {usage:6.3f}")
+            if name == "fan":
+                turns = np.round(feed_at(result.profile, turn_displacements(document)), 1)
+                print(f"{'':8s}   feed at the four turns {turns} mm/s (thesis {THESIS['fan']['sharp_feed']} mm/s)")
         print(f"{'':8s} constant feed {constant.plateaus[0].feed:.2f} mm/s; {curve.s.size} grid points; "
               f"TOPP-RA compute {topp_cpu:.3f} s; length {curve.length:.3f} mm")
+        if name == "fan":
+            fixed = {v: FeedScheduler().plan(ConstraintCurve.from_feed([0.0, curve.length], [v, v], limits.A_max,
+                                                                       limits.J_max)).duration for v in (20.0, 50.0)}
+            print(f"{'':8s} constant 20 / 50 mm/s (limited-jerk start and stop, drives ignored): "
+                  f"{fixed[20.0]:.2f} / {fixed[50.0]:.2f} s; 50 mm/s exceeds the thesis' curve on "
+                  f"{np.mean(curve.ladder[0] < 50.0) * 100:.1f} % of the grid")
     fan = THESIS["fan"]
     print(f"thesis fan: {fan['duration_s']} s multi-segment, {fan['constant_20_s']} s at 20 mm/s, "
           f"{fan['constant_50_s']} s at 50 mm/s, schedule {fan['matlab_schedule_s']} s (MATLAB, 2.16 GHz laptop); "
-          "our fan is a stand-in of the same size, not the thesis' geometry")
+          "our fan is the project's stand-in of the same size and length, not the thesis' geometry")
     print("targets: ratio <= 1.5 (jerk honoured, TOPP-RA ignores it); spiral schedule < 1 s; usage <= 1.01")
 
 
