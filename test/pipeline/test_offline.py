@@ -45,6 +45,49 @@ def test_fan_reports_tracking_and_contour_errors(fan_program):
     assert m["orientation_error_rad_max"] == 0.0
 
 
+@pytest.fixture(scope="module")
+def fitted_fan_runs():
+    """The fitted fan example (nurbs_cnc.examples.fan_toolpath) on the Table 4.3 plant with the fan
+    study's limits, loop shaping at 10 Hz, without and with velocity + acceleration feedforward."""
+    from nurbs_cnc.examples import fan_toolpath
+
+    program = prepare_program(fan_toolpath.document(), FAN_CONFIG)
+    return {name: run_offline(program, dataclasses.replace(FAN_CONFIG, feedforward=ff))
+            for name, ff in (("plain", "none"), ("feedforward", "velocity_acceleration"))}
+
+
+def test_fitted_fan_closed_loop(fitted_fan_runs):
+    """Sec. 4.7's X-Y run of the fan: no axis exceeds a velocity, acceleration or jerk limit and none
+    leaves its stroke (the fan sits > 80 mm inside them). The thesis measured 0.215 / 0.165 mm
+    tracking and 0.136 mm contour error on the real table; the simulated plant (exact Table 4.3
+    model, no friction) gives ~3 mm without feedforward - the 10 Hz loop's velocity lag at up to
+    190 mm/s - and < 1 um with it, so the thesis' figures lie between the two (printed)."""
+    from nurbs_cnc.core.machine import load_machine
+
+    machine = load_machine(FAN_CONFIG.machine)
+    lines = []
+    for name, result in fitted_fan_runs.items():
+        m = result.metrics
+        for axis, spec in zip(result.axis_names, machine.axes):
+            report = m["limits_actual"][axis]
+            assert report["stroke_samples_out"] == 0, (name, axis)
+            assert all(report[kind]["samples_over"] == 0 for kind in ("velocity", "acceleration", "jerk")), (name, axis)
+            column = result.actual[:, result.axis_names.index(axis)]
+            low, high = spec.stroke
+            assert column.min() - low >= 20.0 and high - column.max() >= 20.0, (name, axis)
+        lines.append(f"{name}: tracking x {m['axis_tracking_error']['x']['max']:.4g} mm, "
+                     f"y {m['axis_tracking_error']['y']['max']:.4g} mm, contour (Eq. 4.95) "
+                     f"{m['contour_error_eq_4_95_mm_max']:.4g} mm")
+    print(f"\nfitted fan, X-Y table (thesis {THESIS_FAN['x']} / {THESIS_FAN['y']} / {THESIS_FAN['contour']} mm): "
+          + "; ".join(lines))
+    plain, ff = (fitted_fan_runs[k].metrics for k in ("plain", "feedforward"))
+    for axis in ("x", "y"):
+        assert ff["axis_tracking_error"][axis]["max"] * 100 <= plain["axis_tracking_error"][axis]["max"]
+    # Eq. 4.95 is the first-order distance to the path: same size as the exact polyline distance.
+    assert plain["contour_error_eq_4_95_mm_max"] == pytest.approx(plain["contour_error_mm_max"], rel=0.25)
+    assert plain["contour_error_mm_max"] <= plain["tool_tip_tracking_error_mm"]["max"] + 1e-12
+
+
 def test_metrics_detect_a_known_violation():
     from nurbs_cnc.core.machine import load_machine
     from nurbs_cnc.pipeline.metrics import _limit_report
