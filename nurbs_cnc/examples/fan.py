@@ -18,7 +18,7 @@ J 5e4 and Table 4.2's drives, Eq. 4.77 caps the feed at 19.5 mm/s on a circle of
 (mostly through its 3 |Q_ss| f A_max term: A_max turned by the curvature), the thesis' 20 mm/s; the
 curvature rule (k* = 2) would allow 174 mm/s, the chord rule (1 um at 1 ms) 163 mm/s. Sharper turns
 would be slower than the thesis (1 1/mm: 5.9 mm/s), gentler ones faster. The pivot corner (0.056
-1/mm) is the fifth, mild slow-down of Fig. 4.17's "smaller curve".
+1/mm) is gentle: it holds the thesis' curve to 100 mm/s between turns 2 and 3 (the ladder: 173).
 
 Points: 45 per half (the middle one, on the axis, shared), 89 in all, z = 0, placed where a density
 is integrated evenly: the larger of sqrt(|kappa| / 8 e) (chords of equal sagitta e) and 1 / 12 mm,
@@ -95,7 +95,7 @@ def _curve(theta_e: float):
 
 
 @lru_cache(maxsize=1)
-def _layout() -> tuple[np.ndarray, np.ndarray]:
+def _layout() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Points 0..44 relative to the pivot (45, 2) mm, point 44 on the axis; their arc length (45,)
     and that of the two turns (2,) along the half."""
     from scipy.integrate import cumulative_simpson
@@ -109,6 +109,8 @@ def _layout() -> tuple[np.ndarray, np.ndarray]:
     sk = np.interp(np.linspace(0.0, cumulative[-1], POINTS_PER_HALF), cumulative, s)
     half = np.column_stack([np.interp(sk, s, xy[:, 0]), np.interp(sk, s, xy[:, 1])])
     half[-1, 1] = 0.0                                                   # on the axis to rounding
+    for a in (half, sk, turns):
+        a.setflags(write=False)                                         # shared by the cache
     return half, sk, turns
 
 
