@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import SPIRAL_CONFIG
+from toolpaths import SPIRAL_CONFIG
 
 from nurbs_cnc.pipeline.feed_hold import FeedTimeline, plan_hold, plan_resume, remaining_curve, sample_count
 from nurbs_cnc.pipeline.program import schedule_feed

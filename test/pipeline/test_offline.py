@@ -7,8 +7,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import FAN_CONFIG, SPIRAL_CONFIG
-from toolpaths import fan_document
+from toolpaths import FAN_CONFIG, SPIRAL_CONFIG, fan_document
 
 from nurbs_cnc.cli.main import main
 from nurbs_cnc.core.control import UnstableDesignError

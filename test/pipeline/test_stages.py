@@ -6,8 +6,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from conftest import SPIRAL_CONFIG
-from toolpaths import spiral_pose
+from toolpaths import FAN_CONFIG, SPIRAL_CONFIG, spiral_pose
 
 from nurbs_cnc.core.control import build_axes, simulate
 from nurbs_cnc.core.errors import InputError
@@ -149,7 +148,7 @@ def test_lockstep_equals_the_control_cores_batch_loop(spiral_program):
 
 
 def test_offline_run_is_bit_identical_twice(fan_program):
-    config = dataclasses.replace(__import__("conftest").FAN_CONFIG)
+    config = dataclasses.replace(FAN_CONFIG)
     a, b = run_offline(fan_program, config), run_offline(fan_program, config)
     for name, value in a.series.items():
         assert np.array_equal(value, b.series[name]), name
