@@ -2,10 +2,19 @@
 
 * ``LATCHED`` - documents that describe a run (toolpath, feed profile, run state): reliable,
   transient-local, depth 1, like /robot_description: a node that starts late still gets them.
-* ``STREAM`` - the per-sample streams (references, efforts, joint states, clock): reliable with a
-  deep history, so a subscriber that lags for a moment (the recorder, a loaded core) catches up
-  instead of losing samples; the lockstep itself never has more than the look-ahead window in
-  flight.
+* ``STREAM`` - what a node *offers* on a per-sample stream (references, efforts, joint states,
+  tool states, clock): reliable, transient-local, a deep keep-last history. Transient-local
+  because matching is pairwise and asynchronous: the launcher may see the recorder subscribed
+  while a publisher's own discovery has not matched it yet, and a volatile writer sends a
+  late-matched reader nothing of what went before (a bag whose stream starts after k = 0).
+  A transient-local writer hands its history to such a reader (the recorder asks for it; see
+  nurbs_cnc.bag.qos.adapt_request_to_offers). The deep history also lets a subscriber that
+  lags for a moment (the recorder on a loaded core) catch up instead of losing samples.
+* ``STREAM_LIVE`` - what the lockstep nodes *request* on those streams: the same, volatile, so
+  a node that (re)joins never replays old samples into the exchange. A volatile request
+  matches a transient-local offer.
+* ``BLOCKS`` - ``axis_reference`` offers: as STREAM with a history of blocks (100 samples of
+  ~15 kB each), not of samples.
 """
 from __future__ import annotations
 
@@ -21,12 +30,28 @@ LATCHED = QoSProfile(
 # 20 s of a 1 kHz stream: a recorder that falls behind (it shares 2 cores with the graph) must
 # catch up from the writer's history, since a keep-last writer drops what it no longer holds.
 STREAM_DEPTH = 20000
+# 20 s of axis_reference blocks (100 samples each): ~3 MB of history per writer, not 300 MB.
+BLOCK_DEPTH = 200
 
 STREAM = QoSProfile(
     depth=STREAM_DEPTH,
     history=HistoryPolicy.KEEP_LAST,
     reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+
+STREAM_LIVE = QoSProfile(
+    depth=STREAM_DEPTH,
+    history=HistoryPolicy.KEEP_LAST,
+    reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
+)
+
+BLOCKS = QoSProfile(
+    depth=BLOCK_DEPTH,
+    history=HistoryPolicy.KEEP_LAST,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 
 # /diagnostics is read by standard tools (rqt_robot_monitor, Foxglove) with default QoS.

@@ -253,23 +253,85 @@ def make_executor(kind: str = DEFAULT_EXECUTOR, context=None):
     raise ValueError(f"executor must be one of {EXECUTORS}, got {kind!r}")
 
 
+class _StopOnSignal:
+    """SIGINT/SIGTERM end the spin loop instead of shutting rclpy down at once (rclpy's own
+    handlers do that), so the nodes can still hand their last samples over (:func:`flush_streams`)."""
+
+    def __init__(self):
+        import signal
+
+        import rclpy.signals
+
+        self.requested = False
+        rclpy.signals.uninstall_signal_handlers()
+        self._previous = {sig: signal.signal(sig, self._handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+
+    def _handler(self, signum, frame) -> None:
+        self.requested = True
+
+    def restore(self) -> None:
+        import signal
+
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+
+
+def flush_streams(nodes: Iterable, timeout: float = 4.0) -> list[str]:
+    """Wait (up to ``timeout`` s in all) until every sample of the nodes' stream publishers is
+    acknowledged, for the streams a transient-local subscriber (a recorder) reads; returns the
+    topics that timed out.
+
+    A sample a recorder lost on a loaded machine (a full shared-memory queue) is repaired from
+    the writer's history when the writer next sends a heartbeat; a writer that exits before
+    then leaves a hole in the bag. The wait lasts until that heartbeat (Fast DDS's default
+    period is 3 s; a shorter one in the DDS profile shortens it). Streams nobody records are
+    not waited for: the lockstep nodes subscribe volatile and are stopping too.
+    """
+    from rclpy.duration import Duration
+    from rclpy.qos import DurabilityPolicy
+
+    deadline = time.monotonic() + timeout
+    late = []
+    for node in nodes:
+        for pub in node.publishers:
+            profile = pub.qos_profile
+            if profile.durability != DurabilityPolicy.TRANSIENT_LOCAL or profile.depth <= 1:
+                continue                       # a latched document: nothing accumulates
+            try:
+                readers = node.get_subscriptions_info_by_topic(pub.topic_name)
+                if not any(r.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for r in readers):
+                    continue
+                left = max(0.0, deadline - time.monotonic())
+                if not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                    late.append(pub.topic_name)
+            except Exception:  # noqa: BLE001 - a context already shut down: nothing left to hand over
+                return late
+    return late
+
+
 def spin(nodes: Iterable, kind: str = DEFAULT_EXECUTOR, until: Callable[[], bool] | None = None,
-         period: float = 0.1) -> None:
-    """Spin ``nodes`` on one executor until ``until()`` is true or rclpy shuts down
-    (SIGINT/SIGTERM); always destroys the nodes and shuts rclpy down."""
+         period: float = 0.1, flush_timeout: float = 4.0) -> None:
+    """Spin ``nodes`` on one executor until ``until()`` is true, SIGINT/SIGTERM or rclpy shuts
+    down; then :func:`flush_streams`, destroy the nodes and shut rclpy down."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
     nodes = list(nodes)
-    executor = make_executor(kind)
+    stop = _StopOnSignal()
+    executor = make_executor(kind)     # after the handlers: the EventsExecutor installs its own
     for node in nodes:
         executor.add_node(node)
     try:
-        while rclpy.ok() and not (until and until()):
+        while not stop.requested and rclpy.ok() and not (until and until()):
             executor.spin_once(timeout_sec=period)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        stop.restore()
+        if rclpy.ok():
+            late = flush_streams(nodes, flush_timeout)
+            if late:
+                nodes[0].get_logger().warning(f"a recorder may lack the last samples of {', '.join(late)}")
         for node in nodes:
             executor.remove_node(node)
             node.destroy_node()

@@ -177,7 +177,10 @@ def test_a_stalled_reference_stream_and_an_operator_stop_end_the_run(tmp_path):
         finally:
             client.close()
 
-    outcome, _, _ = _run(tmp_path, "operator", fan_document(), FAN_PARAMS, on_running=operator_stop, single_process=True)
+    # real-time mode: the composed X-Y graph runs many times faster than real time, and the
+    # operator's client needs a moment to join the graph
+    outcome, _, _ = _run(tmp_path, "operator", fan_document(), FAN_PARAMS, on_running=operator_stop, single_process=True,
+                         realtime=True)
     assert outcome.status == "estop" and "emergency stop requested" in outcome.reason, outcome.summary()
     _no_process_left(outcome)
 

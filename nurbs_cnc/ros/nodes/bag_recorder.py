@@ -17,6 +17,9 @@ chunk_size         int          uncompressed chunk size [B] (default 786432, as 
 chunk_interval     double       close a chunk after this many seconds (default 1.0): bounds
                                 what a SIGKILL loses (``nurbs-cnc bag recover`` reads the rest)
 discovery_period   double       seconds between looks for new topics (default 0.1)
+batch_period       double       seconds the recorder lets messages gather after a batch
+                                (default 0.02): one wake-up per batch instead of one per
+                                message; 0 = take each message as it comes
 qos_depth          int          history depth of the subscriptions (default 10000: about
                                 1 s of the 5-axis graph's busiest topic to catch up from)
 fsync              bool         fsync each chunk (default false)
@@ -28,9 +31,11 @@ transient_local only if all are, so latched topics are recorded), with a keep-la
 (with reliable publishers). Log time is the DDS reception time of each message, publish time
 its source timestamp. SIGINT or SIGTERM finishes the bag (summary, metadata.yaml).
 
-The receive loop waits on all subscriptions at once and drains every ready one completely
-before waiting again; this sustains several times the message rate of an rclpy executor with
-one callback per message (see test/benchmarks/bench_bag.py).
+The receive loop waits on all subscriptions at once, drains every ready one completely, then
+lets the next messages gather for ``batch_period`` before waiting again; this sustains several
+times the message rate of an rclpy executor with one callback per message, at a fraction of
+its CPU (see test/benchmarks/bench_bag.py). The history depth must hold ``batch_period`` of
+the busiest topic (it holds ~1 s by default).
 """
 from __future__ import annotations
 
@@ -64,6 +69,7 @@ class RecorderOptions:
     chunk_size: int = DEFAULT_CHUNK_SIZE
     chunk_interval: float = 1.0
     discovery_period: float = 0.1
+    batch_period: float = 0.02
     qos_depth: int = 10000
     fsync: bool = False
 
@@ -75,6 +81,8 @@ class RecorderOptions:
                 raise InputError(f"topic {topic!r} must be fully qualified (start with '/')")
         if not self.discovery_period > 0:
             raise InputError(f"discovery_period must be > 0 s, got {self.discovery_period}")
+        if not 0 <= self.batch_period <= 1.0:
+            raise InputError(f"batch_period must be in [0, 1] s, got {self.batch_period}")
         try:
             re.compile(self.exclude)
         except re.error as error:
@@ -93,7 +101,7 @@ def options_from_parameters(node) -> RecorderOptions:
 
     defaults = dict(output="", all=False, exclude="", include_hidden=False, compression="none",
                     chunk_size=DEFAULT_CHUNK_SIZE, chunk_interval=1.0, discovery_period=0.1,
-                    qos_depth=10000, fsync=False)
+                    batch_period=0.02, qos_depth=10000, fsync=False)
     values = {name: node.declare_parameter(name, value).value for name, value in defaults.items()}
     node.declare_parameter("topics", Parameter.Type.STRING_ARRAY)
     try:
@@ -242,7 +250,11 @@ def record(node, options: RecorderOptions, stop: threading.Event) -> BagMetadata
             if now >= next_discovery:
                 recorder.discover()
                 next_discovery = now + period_ns
-            recorder.spin_once(timeout)
+            if recorder.spin_once(timeout) and options.batch_period > 0:
+                # the subscriptions' histories hold what arrives meanwhile (DDS threads keep
+                # receiving): waking once per batch, not once per message, is most of the
+                # recorder's CPU saved on a loaded machine
+                stop.wait(options.batch_period)
             recorder.writer.flush_if_older_than(time.time_ns())
         recorder.drain_all()
     finally:

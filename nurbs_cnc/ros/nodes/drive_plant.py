@@ -68,9 +68,9 @@ class DrivePlant(Node):
         self.clock_pub = self.create_publisher(Clock, common.CLOCK, qos.STREAM)
         self.state_pub = self.create_publisher(String, common.RUN_STATE, qos.LATCHED)
         # raw: the per-step messages go through fixed CDR layouts (wire.py)
-        self.effort_sub = self.create_subscription(JointState, common.AXIS_EFFORT, self._on_effort, qos.STREAM,
+        self.effort_sub = self.create_subscription(JointState, common.AXIS_EFFORT, self._on_effort, qos.STREAM_LIVE,
                                                    raw=True)
-        self.create_subscription(JointTrajectory, common.AXIS_REFERENCE, self._on_reference, qos.STREAM, raw=True)
+        self.create_subscription(JointTrajectory, common.AXIS_REFERENCE, self._on_reference, qos.STREAM_LIVE, raw=True)
         self.create_subscription(String, common.RUN_STATE, self._on_state, common.RUN_STATE_SUBSCRIPTION)
         self.create_service(SetBool, "~/emergency_stop", self._on_emergency_stop)
         self.create_timer(0.01, self._tick)
@@ -80,7 +80,7 @@ class DrivePlant(Node):
         self.reference_high = -1
         self.efforts: dict[str, float] = {}
         self.joint_layout = wire.JointStateLayout(self.axes)
-        self.effort_layouts = [(a, wire.JointStateLayout([a], (0, 0, 1))) for a in self.axes]
+        self.effort_layouts = wire.EffortLayouts(self.axes)
         self.clock_msg = Clock()
         self.tool_layout = wire.PoseStampedLayout("workpiece")
         self._trajectories = wire.TrajectoryDecoder(self.ts_ns)
@@ -163,11 +163,11 @@ class DrivePlant(Node):
     def _on_effort(self, raw: bytes) -> None:
         if self.state != "running":
             return
-        for axis, layout in self.effort_layouts:
-            if layout.matches(raw):
-                sec, nsec = layout.stamp(raw)
-                effort = layout.values(raw, 2)[0]
-                break
+        hit = self.effort_layouts.lookup(raw)
+        if hit is not None:
+            axis, layout = hit
+            sec, nsec = layout.stamp(raw)
+            effort = layout.values(raw, 2)[0]
         else:
             msg = wire.decode(raw)
             if len(msg.name) != 1 or len(msg.effort) != 1:
@@ -277,7 +277,8 @@ class DrivePlant(Node):
         parts = []
         for a in silent:
             node = f"servo_{a}"
-            parts.append(f"axis {a!r} ({node} {'is no longer in the graph' if node not in present else 'did not answer'})")
+            why = "is no longer in the graph" if node not in present else "did not answer"
+            parts.append(f"axis {a!r} ({node} {why})")
         self._estop(f"no effort for step {k} within {timeout:g} s from " + ", ".join(parts),
                     axes=",".join(silent), culprit=",".join(f"servo_{a}" for a in silent), step=k)
 

@@ -52,7 +52,7 @@ class Interpolator(Node):
         self.state_pub = self.create_publisher(String, common.RUN_STATE, qos.LATCHED)
         self.create_subscription(String, common.TOOLPATH, self._on_toolpath, qos.LATCHED)
         self.create_subscription(String, common.FEED_PROFILE, self._on_feed, qos.LATCHED)
-        self.create_subscription(Clock, common.CLOCK, self._on_clock, qos.STREAM)
+        self.create_subscription(Clock, common.CLOCK, self._on_clock, qos.STREAM_LIVE)
         self.create_subscription(String, common.RUN_STATE, self._on_run_state, common.RUN_STATE_SUBSCRIPTION)
         self.create_service(Trigger, "~/cycle_start", self._on_cycle_start)
         self.create_service(SetBool, "~/feed_hold", self._on_feed_hold)

@@ -40,11 +40,11 @@ class InverseKinematics(Node):
         self.ts = self.machine.sample_time
         self.ts_ns = int(round(self.ts * 1e9))
         self.diagnostics = Diagnostics(self)
-        self.publisher = self.create_publisher(JointTrajectory, common.AXIS_REFERENCE, qos.STREAM)
+        self.publisher = self.create_publisher(JointTrajectory, common.AXIS_REFERENCE, qos.BLOCKS)
         self.state_pub = self.create_publisher(String, common.RUN_STATE, qos.LATCHED)
         self._layout = wire.PoseStampedLayout("workpiece")
         self._trajectory_layouts: dict[int, wire.JointTrajectoryLayout] = {}
-        self.create_subscription(PoseStamped, common.TOOL_REFERENCE, self._on_pose, qos.STREAM, raw=True)
+        self.create_subscription(PoseStamped, common.TOOL_REFERENCE, self._on_pose, qos.STREAM_LIVE, raw=True)
         self.create_subscription(String, common.RUN_STATE, self._on_state, common.RUN_STATE_SUBSCRIPTION)
         self.run = 0
         self.stage = None

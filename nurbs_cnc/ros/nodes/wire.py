@@ -81,6 +81,30 @@ class JointStateLayout:
         return self.formats[array].unpack_from(raw, self.offsets[array])
 
 
+class EffortLayouts:
+    """The one-axis JointStates of ``axis_effort`` (name = [axis], effort = [u]) of several
+    axes: ``lookup(raw)`` -> (axis, layout), or None for any other message, found by the name
+    bytes in one dict look-up instead of trying each axis' layout."""
+
+    def __init__(self, axes):
+        self.layouts = {a: JointStateLayout([a], (0, 0, 1)) for a in axes}
+        self._tables: dict[tuple[int, int, int], dict[bytes, tuple]] = {}
+        for axis, layout in self.layouts.items():
+            (at, encoded), = layout.name_regions
+            self._tables.setdefault((len(layout.template), at, len(encoded)), {})[encoded] = (axis, layout)
+
+    def lookup(self, raw: bytes):
+        if raw[1] != 1:
+            return None
+        size = len(raw)
+        for (length, at, n), table in self._tables.items():
+            if size == length:
+                hit = table.get(raw[at:at + n])
+                if hit is not None:
+                    return hit
+        return None
+
+
 def decode(raw: bytes, msg_type=JointState):
     """The ordinary path for a message that does not match a layout."""
     return deserialize_message(raw, msg_type)
