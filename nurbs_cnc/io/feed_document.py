@@ -24,7 +24,6 @@ Before t = 0 the tool rests at s = 0, from t = T on at s = S. Floats are written
 from __future__ import annotations
 
 import json
-import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,28 +31,11 @@ from typing import Mapping
 
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.core.feed.profile import FeedProfile
-from nurbs_cnc.io.json_files import load_json, read_document, write_text_atomic
+from nurbs_cnc.io.json_files import first_nonfinite, load_json, read_document, write_text_atomic
 
 FORMAT = "nurbs_cnc.feed_profile"
 VERSION = 1
 UNITS = {"length": "mm", "time": "s"}
-
-
-def _nonfinite(value, path: str) -> str | None:
-    """Path of the first NaN / inf inside nested lists and dicts, or None."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return path
-    if isinstance(value, Mapping):
-        for key, item in value.items():
-            found = _nonfinite(item, f"{path}.{key}")
-            if found:
-                return found
-    if isinstance(value, (list, tuple)):
-        for i, item in enumerate(value):
-            found = _nonfinite(item, f"{path}[{i}]")
-            if found:
-                return found
-    return None
 
 
 def _section(value, name: str) -> dict | None:
@@ -141,7 +123,7 @@ class FeedDocument:
     def to_json(self, indent: int | None = None) -> str:
         """The document as JSON text (exact float round trip; NaN/inf never written)."""
         data = self.to_dict()
-        where = _nonfinite(data, "document")
+        where = first_nonfinite(data, "document")
         if where:
             raise InputError(f"feed profile document: {where} is not finite")
         return json.dumps(data, allow_nan=False, indent=indent, default=_plain)

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 from pathlib import Path
-from typing import Any, Callable, TypeVar
+from typing import Any, Callable, Mapping, TypeVar
 
 from nurbs_cnc.core.errors import InputError
 
@@ -50,6 +51,23 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
             pass
         raise
     return target
+
+
+def first_nonfinite(value, path: str) -> str | None:
+    """Dotted path (``path.key[i]...``) of the first NaN / inf float inside a JSON-like value, or None."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return path
+    if isinstance(value, Mapping):
+        for key, item in value.items():
+            found = first_nonfinite(item, f"{path}.{key}")
+            if found:
+                return found
+    elif isinstance(value, (list, tuple)):
+        for i, item in enumerate(value):
+            found = first_nonfinite(item, f"{path}[{i}]")
+            if found:
+                return found
+    return None
 
 
 def load_json(text: str | bytes, what: str) -> Any:

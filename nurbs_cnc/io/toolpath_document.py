@@ -36,7 +36,7 @@ from nurbs_cnc.core.geometry.arclength import ArcLengthTable, arc_length
 from nurbs_cnc.core.geometry.basis import distinct_knots
 from nurbs_cnc.core.geometry.double_spline import DoubleSpline
 from nurbs_cnc.core.geometry.nurbs import NurbsCurve
-from nurbs_cnc.io.json_files import load_json, read_document, write_text_atomic
+from nurbs_cnc.io.json_files import first_nonfinite, load_json, read_document, write_text_atomic
 
 __all__ = ["FORMAT", "VERSION", "UNITS", "ToolpathDocument"]
 
@@ -46,23 +46,6 @@ UNITS = {"length": "mm", "angle": "rad"}
 _KEYS = ("format", "version", "units", "degree", "knots", "weights", "tool_tip", "tool_axis_top",
          "tool_axis_length", "closed", "length", "arc_length", "fit_report", "feed_correction",
          "source", "extra")
-
-
-def _nonfinite_path(value, path: str) -> str | None:
-    """Dotted path of the first NaN/inf float inside a JSON-like value, or None."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return path
-    if isinstance(value, Mapping):
-        for key, item in value.items():
-            found = _nonfinite_path(item, f"{path}.{key}")
-            if found:
-                return found
-    elif isinstance(value, (list, tuple)):
-        for i, item in enumerate(value):
-            found = _nonfinite_path(item, f"{path}[{i}]")
-            if found:
-                return found
-    return None
 
 
 def _plain(value):
@@ -83,7 +66,7 @@ def _opaque(value, name: str) -> dict | None:
         plain = json.loads(json.dumps(dict(value), default=_plain))
     except (TypeError, ValueError) as error:
         raise InputError(f"toolpath document: {name} is not JSON data: {error}") from None
-    bad = _nonfinite_path(dict(value), name)
+    bad = first_nonfinite(dict(value), name)
     if bad:
         raise InputError(f"toolpath document: {bad} is not finite (NaN/inf cannot be written)")
     return plain
@@ -276,7 +259,7 @@ class ToolpathDocument:
         try:
             return json.dumps(self.to_dict(), allow_nan=False, indent=indent, default=_plain)
         except ValueError as error:
-            where = _nonfinite_path(self.to_dict(), "document") or "a value"
+            where = first_nonfinite(self.to_dict(), "document") or "a value"
             raise InputError(f"toolpath document: {where} is not finite: {error}") from None
 
     @classmethod
