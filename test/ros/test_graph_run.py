@@ -39,6 +39,25 @@ def read_bag(path) -> dict:
     return out
 
 
+def split_runs(bag: dict) -> list[dict]:
+    """The per-sample streams of a bag of several cycles, one dict per run: a stream's run ends
+    where its stamps fall back to 0 (a re-sent state repeats its stamp, it never goes back)."""
+    runs: list[dict] = []
+    for topic, messages in bag.items():
+        if not hasattr(messages[0], "header"):
+            continue
+        part, last = -1, None
+        for m in messages:
+            t = _ns(m.header.stamp)
+            if last is None or (t == 0 and t < last):
+                part += 1
+                if part == len(runs):
+                    runs.append({})
+            runs[part].setdefault(topic, []).append(m)
+            last = t
+    return runs
+
+
 def _ns(stamp) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
@@ -124,6 +143,20 @@ def test_spiral_graph_reproduces_the_offline_run(tmp_path):
     recorded = recorded_arrays(read_bag(bag), 1_000_000, 5)
     assert recorded["effort_answers"] == 5 * recorded["steps"]           # the recorder lost nothing
     _compare(recorded, _offline(document, params_file))
+
+
+def test_a_second_cycle_start_in_the_same_graph_repeats_the_run_exactly(tmp_path):
+    """Each servo and the plant start a run from the references with k = 0 of that run, in
+    whatever order run_state, references and joint states reach them (issue 7, race 1)."""
+    document = spiral_document(turns=0.5, points=31)
+    outcome, bag, params_file = _run(tmp_path, "twice", document, SPIRAL_PARAMS, cycles=2)
+    assert outcome.status == "done" and [r["state"] for r in outcome.runs] == ["done", "done"], outcome.summary()
+    assert [r["run"] for r in outcome.runs] == [1, 2]
+    _no_process_left(outcome)
+    first, second = (recorded_arrays(run, 1_000_000, 5) for run in split_runs(read_bag(bag)))
+    for name, value in first.items():
+        assert np.array_equal(value, second[name]), name
+    _compare(second, _offline(document, params_file))
 
 
 def test_fan_graph_composed_and_separate_record_identical_data(tmp_path):

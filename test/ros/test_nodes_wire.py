@@ -61,3 +61,53 @@ def test_pose_layout_round_trips_through_rclpy_and_rosbags():
     assert layout.matches(plain) and layout.pose(plain) == pose and layout.stamp(plain) == (4, 999_000_000)
     msg.header.frame_id = "map"
     assert not layout.matches(serialize_message(msg))
+
+
+@pytest.mark.parametrize("n", [1, 99, 100])
+def test_trajectory_layout_is_plain_cdr_for_rclpy_and_rosbags(n):
+    from trajectory_msgs.msg import JointTrajectory
+
+    from nurbs_cnc.ros.nodes.wire import JointTrajectoryLayout, trajectory_message
+
+    rng = np.random.default_rng(n)
+    q, v, a = (rng.normal(size=(n, 5)) * 10.0 ** rng.integers(-300, 300, size=(n, 5)) for _ in range(3))
+    layout = JointTrajectoryLayout(AXES, n, 1_000_000)
+    raw = layout.encode(2, 3_000_000, q, v, a)
+    msg = deserialize_message(raw, JointTrajectory)
+    assert list(msg.joint_names) == AXES and (msg.header.stamp.sec, msg.header.stamp.nanosec) == (2, 3_000_000)
+    assert np.array_equal([p.positions for p in msg.points], q) and np.array_equal([p.accelerations for p in msg.points], a)
+    assert [p.time_from_start.nanosec for p in msg.points] == [i * 1_000_000 for i in range(n)]
+    other = get_typestore(Stores.ROS2_JAZZY).deserialize_cdr(raw, "trajectory_msgs/msg/JointTrajectory")
+    assert np.array_equal(np.array([p.velocities for p in other.points]), v)
+    plain = serialize_message(trajectory_message(AXES, 2_003_000_000, 1_000_000, q, v, a))[:len(layout.template)]
+    assert layout.matches(plain) and all(np.array_equal(x, y) for x, y in zip(layout.decode(plain), (q, v, a)))
+
+
+def test_trajectory_layout_rejects_other_shapes_and_time_bases():
+    from nurbs_cnc.ros.nodes.wire import JointTrajectoryLayout, TrajectoryDecoder, trajectory_message
+
+    q = np.arange(20.0).reshape(4, 5)
+    layout = JointTrajectoryLayout(AXES, 4, 1_000_000)
+    for msg in (trajectory_message(AXES, 0, 2_000_000, q, q, q),               # another Ts
+                trajectory_message(["x", "y", "z", "a", "b"], 0, 1_000_000, q, q, q)):
+        assert not layout.matches(serialize_message(msg)[:len(layout.template)])
+    decoder = TrajectoryDecoder(1_000_000)
+    # as a subscription delivers it: the CDR bytes without serialize_message's spare capacity
+    raw = serialize_message(trajectory_message(AXES, 5_000_000, 1_000_000, q, q + 1, q + 2))[:len(layout.template)]
+    for _ in range(2):                                    # learnt on the first, fixed layout on the second
+        stamp, names, *arrays = decoder.decode(raw)
+        assert stamp == 5_000_000 and list(names) == AXES
+        assert all(np.array_equal(x, q + i) for i, x in enumerate(arrays))
+    assert len(decoder._layouts) == 1
+
+
+def test_effort_lookup_finds_the_axis_or_nothing():
+    from nurbs_cnc.ros.nodes.wire import EffortLayouts
+
+    layouts = EffortLayouts(AXES)
+    for axis in AXES:
+        hit = layouts.lookup(layouts.layouts[axis].encode(0, 0, effort=(1.0,)))
+        assert hit is not None and hit[0] == axis
+    foreign = serialize_message(JointState(name=["b"], effort=[1.0]))
+    assert layouts.lookup(foreign[:len(layouts.layouts["x"].template)]) is None
+    assert layouts.lookup(serialize_message(JointState(name=["x", "y"], effort=[1.0, 2.0]))) is None

@@ -45,7 +45,12 @@ class RunRequest:
     ready_timeout: float = 60.0
     run_timeout: float | None = None
     watchdog_timeout: float = 2.0
-    on_running: object = None             # callback(group) once the plant runs (tests use it)
+    on_running: object = None             # callback(group) once the plant runs the first cycle (tests use it)
+    cycles: int = 1                       # cycle starts in the same graph, each after the last one is done
+
+    def __post_init__(self):
+        if not isinstance(self.cycles, int) or self.cycles < 1:
+            raise RunError(f"cycles must be an integer >= 1, got {self.cycles!r}")
 
 
 @dataclass
@@ -60,6 +65,7 @@ class RunOutcome:
     diagnostics: list = field(default_factory=list)
     timings: dict = field(default_factory=dict)
     cpu: dict = field(default_factory=dict)   # process -> CPU seconds (user + system) while the plant ran
+    runs: list = field(default_factory=list)  # the plant's final run_state of each cycle
 
     def summary(self) -> str:
         lines = [f"run {self.status}" + (f": {self.reason}" if self.reason else "")]
@@ -73,6 +79,9 @@ class RunOutcome:
                          f"{self.fit_report.get('length_mm', 0):.3f} mm, "
                          f"{self.fit_report.get('control_points')} control points, "
                          f"{self.fit_report.get('fcp_segments')} FCP segments")
+        if len(self.runs) > 1:
+            lines.append("  cycles: " + ", ".join(f"run {r.get('run')} {r.get('state')} (RTF {r.get('rtf', 0):.3f})"
+                                                   for r in self.runs))
         if self.cpu and p.get("wall_s"):
             wall = p["wall_s"]
             top = sorted(self.cpu.items(), key=lambda item: -item[1])
@@ -209,6 +218,45 @@ def _wait(client: _Client, group: ProcessGroup, what: str, ready, timeout: float
         client.spin(0.05)
 
 
+def _cycle(client: _Client, group: ProcessGroup, request: RunRequest, outcome: RunOutcome, first: bool) -> dict:
+    """Cycle-start the interpolator, follow the plant to done or estop; its final run_state."""
+    from std_srvs.srv import Trigger
+
+    deadline = time.monotonic() + request.ready_timeout
+    while True:
+        response = client.call(Trigger, f"{NAMESPACE}/interpolator/cycle_start", Trigger.Request(),
+                               request.ready_timeout)
+        # after a run the interpolator may not have seen the plant's "done" yet
+        if response.success or "still" not in response.message or time.monotonic() > deadline:
+            break
+        client.spin(0.05)
+    if not response.success:
+        raise RunError(f"cycle start refused: {response.message}")
+    steps = int(client.states["interpolator"]["steps"])
+    run_id = int(response.message.split(":")[0].split()[-1])
+    timeout = request.run_timeout or (60.0 + steps * 0.01)
+
+    def plant_state():
+        s = client.states.get("drive_plant", {})
+        return s if s.get("run") == run_id else {}
+
+    _wait(client, group, "the plant to start", lambda: plant_state().get("state") in ("running", "done", "estop"),
+          request.ready_timeout)
+    cpu_start = _cpu_seconds(group)
+    if first and request.on_running is not None:
+        request.on_running(group)
+    deadline = time.monotonic() + timeout
+    while plant_state().get("state") not in ("done", "estop"):
+        if "drive_plant" in {p.name for p in group.dead()} or "graph" in {p.name for p in group.dead()}:
+            raise RunError("the drive plant process exited during the run")
+        if time.monotonic() > deadline:
+            raise RunError(f"the run did not end within {timeout:g} s")
+        client.spin(0.05)
+    cpu_end = _cpu_seconds(group)
+    outcome.cpu = {name: cpu_end[name] - cpu_start[name] for name in cpu_end if name in cpu_start}
+    return plant_state()
+
+
 def run_graph(request: RunRequest) -> RunOutcome:
     from std_srvs.srv import Trigger
 
@@ -277,33 +325,11 @@ def run_graph(request: RunRequest) -> RunOutcome:
               lambda: client.states.get("interpolator", {}).get("state") == "ready", request.ready_timeout,
               fail=lambda: next(iter(client.errors[errors_before:]), None))
         client.spin(0.3)                         # let the last discovery matches settle
-        response = client.call(Trigger, f"{NAMESPACE}/interpolator/cycle_start", Trigger.Request(),
-                               request.ready_timeout)
-        if not response.success:
-            raise RunError(f"cycle start refused: {response.message}")
-        steps = int(client.states["interpolator"]["steps"])
-        run_id = int(response.message.split(":")[0].split()[-1])
-        timeout = request.run_timeout or (60.0 + steps * 0.01)
-
-        def plant_state():
-            s = client.states.get("drive_plant", {})
-            return s if s.get("run") == run_id else {}
-
-        _wait(client, group, "the plant to start", lambda: plant_state().get("state") in ("running", "done", "estop"),
-              request.ready_timeout)
-        cpu_start = _cpu_seconds(group)
-        if request.on_running is not None:
-            request.on_running(group)
-        deadline = time.monotonic() + timeout
-        while plant_state().get("state") not in ("done", "estop"):
-            if "drive_plant" in {p.name for p in group.dead()} or "graph" in {p.name for p in group.dead()}:
-                raise RunError("the drive plant process exited during the run")
-            if time.monotonic() > deadline:
-                raise RunError(f"the run did not end within {timeout:g} s")
-            client.spin(0.05)
-        cpu_end = _cpu_seconds(group)
-        outcome.cpu = {name: cpu_end[name] - cpu_start[name] for name in cpu_end if name in cpu_start}
-        final = plant_state()
+        for cycle in range(request.cycles):
+            final = _cycle(client, group, request, outcome, first=cycle == 0)
+            outcome.runs.append(final)
+            if final["state"] != "done":
+                break
         outcome.plant = final
         outcome.status = final["state"]
         outcome.reason = final.get("reason", "")

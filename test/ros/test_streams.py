@@ -1,0 +1,71 @@
+"""The stream QoS: a recorder that a publisher matches only after the stream began still records
+it from its first sample (transient-local offer); a volatile offer, as before, loses them.
+Two participants in this process stand for two processes."""
+from __future__ import annotations
+
+import time
+
+import pytest
+
+pytestmark = pytest.mark.ros
+
+
+def _context():
+    from rclpy.context import Context
+
+    from nurbs_cnc.ros import environment
+
+    ctx = Context()
+    environment.init(args=[], context=ctx)
+    return ctx
+
+
+def _record_late(tmp_path, offer, count=30):
+    """Publish ``count`` joint states, then start a recorder; the stamps it recorded (ns)."""
+    import rclpy
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+
+    from nurbs_cnc.bag.writer import BagWriter
+    from nurbs_cnc.ros.nodes.bag_recorder import BagRecorder, RecorderOptions
+    from nurbs_cnc.ros.nodes.wire import JointStateLayout
+
+    source_ctx, recorder_ctx = _context(), _context()
+    try:
+        source = rclpy.create_node("plant_like", context=source_ctx, enable_rosout=False)
+        pub = source.create_publisher(JointState, "/late/joint_states", offer)
+        layout = JointStateLayout(["x", "y"])
+        for k in range(count):
+            pub.publish(layout.encode(0, k * 1_000_000, (k, 0.0), (0.0, 0.0), (0.0, 0.0)))
+        node = rclpy.create_node("bag_recorder", context=recorder_ctx, enable_rosout=False)
+        options = RecorderOptions(output=tmp_path / "bag", topics=("/late/joint_states",), qos_depth=1000)
+        recorder = BagRecorder(node, options, writer=BagWriter(options.output, options.writer_options()))
+        taken = []
+        original = recorder.writer.write
+        recorder.writer.write = lambda topic, data, *rest: (taken.append(data), original(topic, data, *rest))
+        deadline, matched_at = time.monotonic() + 15.0, None
+        while time.monotonic() < deadline and len(taken) < count:
+            recorder.discover()
+            recorder.spin_once(0.1)
+            if matched_at is None and pub.get_subscription_count():
+                matched_at = time.monotonic()
+            if matched_at is not None and time.monotonic() - matched_at > 1.0:
+                break                                # matched a second ago: whatever comes has come
+        recorder.close()
+        return [deserialize_message(d, JointState).header.stamp.nanosec for d in taken]
+    finally:
+        for ctx in (source_ctx, recorder_ctx):
+            ctx.try_shutdown()
+
+
+def test_a_late_matched_recorder_gets_the_stream_from_its_first_sample(tmp_path):
+    from nurbs_cnc.ros import qos
+
+    stamps = _record_late(tmp_path, qos.STREAM)
+    assert stamps == [k * 1_000_000 for k in range(30)]
+
+
+def test_a_volatile_offer_loses_what_went_before_the_match(tmp_path):
+    from nurbs_cnc.ros import qos
+
+    assert _record_late(tmp_path, qos.STREAM_LIVE) == []
