@@ -52,7 +52,7 @@ def parse_settings(items) -> dict[str, dict]:
 
 def main(argv=None) -> int:
     from nurbs_cnc.ros import environment
-    from nurbs_cnc.ros.spin import spin
+    from nurbs_cnc.ros.spin import resolve, spin
 
     argv = list(sys.argv if argv is None else argv)
     split = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
@@ -63,7 +63,7 @@ def main(argv=None) -> int:
     settings = parse_settings(args.set)
     environment.init(args=argv)
     nodes = build_nodes([a for a in args.axes.split(",") if a], settings)
-    kind = nodes[-1].get_parameter("executor").value             # the plant's `executor` parameter
+    kind = resolve(nodes[-1].get_parameter("executor").value, len(nodes))   # the plant's `executor` parameter
     nodes[-1].get_logger().info(f"{len(nodes)} nodes, spinning ({kind} executor)")   # warms rclpy's logger
     spin(nodes, kind=kind)
     return 0

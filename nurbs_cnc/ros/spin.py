@@ -1,21 +1,30 @@
 """Executor choice and the spin loop every nurbs_cnc executable uses.
 
-``waitset`` (the default) is :class:`WaitSetExecutor` below: the lockstep exchange is a few
-small messages per millisecond, and what it costs is the middleware wake-ups and rclpy's
-per-callback machinery, not the callbacks. Measured with a plant-like process and five
-servo-like processes answering it (one raw JointState each way per step, 2 cores):
+Neither of rclpy's executors suits both ways the graph runs, so ``executor`` (a parameter of
+every node) is ``auto`` by default: the EventsExecutor for a process holding one node, the
+wait-set executor below for the composed graph. Measured with the 5-axis spiral at Ts = 1 ms
+(test/benchmarks/bench_graph.py, median of 3-4 interleaved runs, 2 shared vCPUs at load 4-6):
 
-=================================  ==============  ========================
-loop                               plant steps/s   plant CPU per step [us]
-=================================  ==============  ========================
-EventsExecutor.spin_once(timeout)  ~1400           ~270
-static wait set (this module)      ~1600           ~145
-=================================  ==============  ========================
+=====================  =================  ==============  ====================
+graph                  executor           real-time f.    servo CPU per step
+=====================  =================  ==============  ====================
+separate processes     events             1.40            145 us
+separate processes     waitset            1.18            178 us
+one process            waitset            3.98            -
+one process            events             2.85            -
+=====================  =================  ==============  ====================
 
-``events`` is ``rclpy.experimental.EventsExecutor`` driven by ``spin_once(timeout)``: its
-``spin()`` never delivered a message from another process here. ``single`` is rclpy's
-SingleThreadedExecutor (~430 lockstep steps/s across processes). test/benchmarks/bench_graph.py
-measures the full graph with each.
+* Across processes every sample wakes its subscriber's thread, and rmw_fastrtps attaches and
+  detaches every entity's condition on each wait; the EventsExecutor (``rclpy.experimental``,
+  driven by ``spin_once(timeout)`` - its ``spin()`` never delivered a message from another
+  process here) is told of each message by the middleware instead.
+* In one process a publish lands in the subscriber's history at once; the wait-set executor
+  takes everything ready per wait, where the EventsExecutor queues and dispatches one event
+  per message.
+* ``single`` is rclpy's SingleThreadedExecutor (~430 lockstep steps/s across processes).
+
+:func:`spin` ends on SIGINT/SIGTERM without shutting rclpy down first, so that the nodes can
+hand their last samples to a recorder (:func:`flush_streams`) before they exit.
 """
 from __future__ import annotations
 
@@ -27,8 +36,8 @@ from rclpy.exceptions import InvalidHandle
 from rclpy.executors import Executor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
-EXECUTORS = ("waitset", "events", "single")
-DEFAULT_EXECUTOR = "waitset"
+EXECUTORS = ("auto", "waitset", "events", "single")
+DEFAULT_EXECUTOR = "auto"
 
 
 class WaitSetExecutor(Executor):
@@ -239,7 +248,16 @@ def _call(callback, *args):
     return result
 
 
-def make_executor(kind: str = DEFAULT_EXECUTOR, context=None):
+def resolve(kind: str, n_nodes: int) -> str:
+    """The executor ``auto`` stands for: events for one node per process, waitset for several."""
+    if kind not in EXECUTORS:
+        raise ValueError(f"executor must be one of {EXECUTORS}, got {kind!r}")
+    if kind == "auto":
+        return "events" if n_nodes == 1 else "waitset"
+    return kind
+
+
+def make_executor(kind: str = "waitset", context=None):
     if kind == "waitset":
         return WaitSetExecutor(context=context)
     if kind == "events":
@@ -317,8 +335,8 @@ def spin(nodes: Iterable, kind: str = DEFAULT_EXECUTOR, until: Callable[[], bool
     from rclpy.executors import ExternalShutdownException
 
     nodes = list(nodes)
-    stop = _StopOnSignal()
-    executor = make_executor(kind)     # after the handlers: the EventsExecutor installs its own
+    executor = make_executor(resolve(kind, len(nodes)))
+    stop = _StopOnSignal()             # after the executor: the EventsExecutor installs handlers of its own
     for node in nodes:
         executor.add_node(node)
     try:

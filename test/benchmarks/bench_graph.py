@@ -1,20 +1,49 @@
-"""Real-time factor of the full 5-axis graph (spiral, Ts = 1 ms) on this machine.
+"""Real-time factor of the full 5-axis graph (spiral, Ts = 1 ms) on this machine, and where its
+CPU goes.
 
-    python test/benchmarks/bench_graph.py [--repeat N] [--program spiral_toolpath] [--executors events,single]
+    python test/benchmarks/bench_graph.py [--repeat 3] [--executors waitset,events] [--no-candidate]
 
-Runs the node graph as separate processes and composed in one process, with rclpy's
-EventsExecutor (the project default) and the SingleThreadedExecutor, and the offline pipeline
-(the same stages without ROS) as the peer. Prints steps/s, the real-time factor (simulated s
-per wall s) and the ratios. Targets (issue 7): RTF >= 1.0 separate, >= 3.0 in one process.
+Configurations: separate processes, one process (``--single-process``), and the demo's
+(separate processes recording a bag), each with the executors named; best of ``--repeat``
+runs. Targets (issue 7): RTF >= 1.0 separate, >= 3.0 in one process. The peer, measured in the
+same run, is the offline lockstep (the same servo and plant stages without ROS).
+
+For the best run of each configuration it prints the CPU per simulated step of every process
+(user + system, all threads, while the plant ran), split into the critical path (drive_plant
+and the servos: the lockstep exchange; the plant's share includes its /clock and tool_state
+publishing) and the rest (interpolator, inverse_kinematics, recorder, launcher), and the
+context switches per step of both: on 2 vCPUs the exchange is bound by thread wake-ups, not
+by the callbacks.
+
+Unless ``--no-candidate``, the separate-process configurations run again under a candidate
+Fast DDS profile: the shipped loopback profile plus a default data-writer profile with a
+100 ms heartbeat period and a 10 ms NACK suppression. With the default (0) suppression every
+reliable sample restarts a timer in the writer's event thread (one wake-up per sample per
+writer); the 3 s default heartbeat makes a writer that exits wait that long before a recorder
+has acknowledged (or asked again for) its last samples.
 """
 from __future__ import annotations
 
 import argparse
 import os
 import tempfile
+import threading
+import time
+from pathlib import Path
 
 from nurbs_cnc.resources import config_path
 from nurbs_cnc.ros import environment
+
+CRITICAL = ("drive_plant", "servo_")
+
+CANDIDATE_WRITER = """
+    <data_writer profile_name="nurbs_cnc_stream_writer" is_default_profile="true">
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+        <nackSupressionDuration><sec>0</sec><nanosec>10000000</nanosec></nackSupressionDuration>
+      </times>
+    </data_writer>
+  </profiles>"""
 
 
 def offline_steps_per_s(program: str, params: str) -> float:
@@ -28,41 +57,128 @@ def offline_steps_per_s(program: str, params: str) -> float:
     return result.series["time"].size / result.metrics["lockstep_time_s"]
 
 
-def graph_run(program: str, params: str, single: bool, executor: str) -> dict:
+class _Switches:
+    """Context switches (voluntary + involuntary, all threads) of the run's processes while the
+    plant runs: sampled from /proc every 0.25 s until the launcher stops them."""
+
+    def __init__(self):
+        self.start, self.last, self._stop = {}, {}, threading.Event()
+
+    @staticmethod
+    def _read(group) -> dict:
+        out = {}
+        for p in group.processes:
+            try:
+                for tid in os.listdir(f"/proc/{p.pid}/task"):
+                    with open(f"/proc/{p.pid}/task/{tid}/status") as f:
+                        fields = dict(line.split(":\t", 1) for line in f if ":\t" in line)
+                    out[(p.name, tid)] = int(fields["voluntary_ctxt_switches"]) + int(
+                        fields["nonvoluntary_ctxt_switches"])
+            except (OSError, TypeError, KeyError):
+                continue
+        return out
+
+    def on_running(self, group) -> None:
+        self.start = self._read(group)
+
+        def poll():
+            while not self._stop.is_set():
+                self.last.update(self._read(group))
+                time.sleep(0.25)
+
+        threading.Thread(target=poll, daemon=True).start()
+
+    def per_process(self) -> dict[str, int]:
+        self._stop.set()
+        out: dict[str, int] = {}
+        for key, count in self.last.items():
+            out[key[0]] = out.get(key[0], 0) + count - self.start.get(key, 0)
+        return out
+
+
+def graph_run(program: str, params: str, single: bool, executor: str, bag: bool) -> dict:
     from nurbs_cnc.ros.launch.run import RunRequest, run_graph
 
+    switches = _Switches()
     with tempfile.TemporaryDirectory(prefix="bench_graph_") as tmp:
+        started = time.monotonic()
         outcome = run_graph(RunRequest(program=program, params_file=params, single_process=single,
-                                       parameters={"executor": executor}, log_dir=tmp))
+                                       parameters={"executor": executor}, log_dir=tmp,
+                                       bag=str(Path(tmp) / "bag") if bag else None,
+                                       on_running=switches.on_running))
+        total = time.monotonic() - started
     if outcome.status != "done":
         raise SystemExit(f"run failed: {outcome.summary()}")
-    return outcome.plant
+    return {**outcome.plant, "cpu": outcome.cpu, "switches": switches.per_process(), "total_s": total,
+            "load": os.getloadavg()[0]}
+
+
+def _split(values: dict, steps: int) -> tuple[float, float]:
+    critical = sum(v for k, v in values.items() if k.startswith(CRITICAL))
+    return critical / steps, (sum(values.values()) - critical) / steps
+
+
+def report(label: str, runs: list[dict], peer: float) -> dict:
+    best = max(runs, key=lambda r: r["rtf"])
+    steps = best["k"]
+    each = ", ".join(f"{r['rtf']:.3f}" for r in runs)
+    print(f"{label}: RTF {best['rtf']:.3f} ({best['steps_per_s']:.0f} steps/s; runs {each}; load "
+          f"{best['load']:.1f}; re-sends {best['resends']}); offline / graph = {peer / best['steps_per_s']:.1f}x; "
+          f"launch to exit {best['total_s']:.1f} s")
+    crit, rest = _split(best["cpu"], steps)
+    print(f"    CPU per step: critical path {1e6 * crit:.0f} us, the rest {1e6 * rest:.0f} us; "
+          + ", ".join(f"{name} {1e6 * sec / steps:.0f}" for name, sec in sorted(best["cpu"].items(),
+                                                                                key=lambda i: -i[1])
+                      if sec / steps >= 1e-6))
+    crit_s, rest_s = _split(best["switches"], steps)
+    print(f"    context switches per step: critical path {crit_s:.1f}, the rest {rest_s:.1f}")
+    return best
+
+
+def _candidate_profile(directory: str) -> str:
+    text = Path(config_path("fastdds_localhost.xml")).read_text()
+    path = Path(directory) / "fastdds_candidate.xml"
+    path.write_text(text.replace("  </profiles>", CANDIDATE_WRITER, 1))
+    return str(path)
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--program", default="spiral_toolpath")
     parser.add_argument("--params", default=str(config_path("params", "spiral_5axis.yaml")))
-    parser.add_argument("--repeat", type=int, default=2)
-    parser.add_argument("--executors", default="events,single")
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--executors", default="waitset,events")
+    parser.add_argument("--no-candidate", action="store_true", help="skip the candidate DDS profile")
     args = parser.parse_args()
     claim = None
     if not os.environ.get("ROS_DOMAIN_ID"):
         claim = environment.claim_domain_id()
         os.environ["ROS_DOMAIN_ID"] = str(claim.domain_id)
     environment.configure()
-    print(f"cores: {os.cpu_count()}, load average: {os.getloadavg()[0]:.2f}; program {args.program}")
+    print(f"cores: {os.cpu_count()}, load average: {os.getloadavg()[0]:.2f}; program {args.program}; "
+          f"best of {args.repeat}")
     peer = max(offline_steps_per_s(args.program, args.params) for _ in range(args.repeat))
     print(f"offline lockstep (same servo/plant stages, no ROS): {peer:9.0f} steps/s  (RTF {peer / 1000:.2f})")
-    for single in (False, True):
-        for executor in args.executors.split(","):
-            runs = [graph_run(args.program, args.params, single, executor) for _ in range(args.repeat)]
-            best = max(runs, key=lambda r: r["rtf"])
-            mode = "single process " if single else "separate procs "
-            each = ", ".join(f"{r['rtf']:.3f}" for r in runs)
-            print(f"graph, {mode} {executor:6s}: {best['steps_per_s']:9.0f} steps/s  RTF {best['rtf']:.3f} "
-                  f"(runs: {each}; re-sends {best['resends']}); "
-                  f"offline / graph = {peer / best['steps_per_s']:.1f}x")
+    configs = [("separate processes", False, False), ("single process", True, False),
+               ("demo (separate + bag)", False, True)]
+    executors = args.executors.split(",")
+    for label, single, bag in configs:
+        for executor in executors:
+            runs = [graph_run(args.program, args.params, single, executor, bag) for _ in range(args.repeat)]
+            report(f"{label:22s} {executor:7s}", runs, peer)
+    if not args.no_candidate:
+        with tempfile.TemporaryDirectory(prefix="bench_graph_dds_") as tmp:
+            shipped = os.environ.get(environment.PROFILE_VARIABLE)
+            os.environ[environment.PROFILE_VARIABLE] = _candidate_profile(tmp)
+            os.environ.pop(environment._OWNED_MARK, None)          # taken as the user's own profile
+            print("candidate DDS profile (heartbeat 100 ms, NACK suppression 10 ms):")
+            for label, single, bag in configs:
+                if single:
+                    continue
+                runs = [graph_run(args.program, args.params, single, executors[0], bag) for _ in range(args.repeat)]
+                report(f"{label:22s} {executors[0]:7s}", runs, peer)
+            os.environ[environment.PROFILE_VARIABLE] = shipped
+            os.environ[environment._OWNED_MARK] = "1"
     if claim is not None:
         claim.release()
 

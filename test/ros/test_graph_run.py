@@ -198,22 +198,22 @@ def test_a_stalled_reference_stream_and_an_operator_stop_end_the_run(tmp_path):
     assert "no axis reference for step" in outcome.reason and "inverse_kinematics" in outcome.reason
     _no_process_left(outcome)
 
+    from std_srvs.srv import SetBool
+
+    from nurbs_cnc.ros.launch.run import _Client
+
+    client = _Client(int(os.environ["ROS_DOMAIN_ID"]))       # joined before the run (see the feed hold test)
+
     def operator_stop(group):
-        from std_srvs.srv import SetBool
+        response = client.call(SetBool, "/cnc/drive_plant/emergency_stop", SetBool.Request(data=True), 20.0)
+        assert response.success
 
-        from nurbs_cnc.ros.launch.run import _Client
-
-        client = _Client(int(os.environ["ROS_DOMAIN_ID"]))
-        try:
-            response = client.call(SetBool, "/cnc/drive_plant/emergency_stop", SetBool.Request(data=True), 20.0)
-            assert response.success
-        finally:
-            client.close()
-
-    # real-time mode: the composed X-Y graph runs many times faster than real time, and the
-    # operator's client needs a moment to join the graph
-    outcome, _, _ = _run(tmp_path, "operator", fan_document(), FAN_PARAMS, on_running=operator_stop, single_process=True,
-                         realtime=True)
+    # real-time mode: the composed X-Y graph runs many times faster than real time
+    try:
+        outcome, _, _ = _run(tmp_path, "operator", fan_document(), FAN_PARAMS, on_running=operator_stop,
+                             single_process=True, realtime=True)
+    finally:
+        client.close()
     assert outcome.status == "estop" and "emergency stop requested" in outcome.reason, outcome.summary()
     _no_process_left(outcome)
 
@@ -224,27 +224,29 @@ def test_feed_hold_stops_on_the_path_and_resume_finishes_it(tmp_path):
     from nurbs_cnc.ros.launch.run import _Client
 
     answers = []
+    # the operator's client joins the graph before the run: joining takes a second or two on a
+    # loaded machine, most of the 2.8 s run
+    client = _Client(int(os.environ["ROS_DOMAIN_ID"]))
 
     def hold_and_resume(group):
         started = time.monotonic()                  # real-time mode: simulated time ~ wall time from here
-        client = _Client(int(os.environ["ROS_DOMAIN_ID"]))
-        try:
-            answers.append(client.call(SetBool, "/cnc/interpolator/feed_hold", SetBool.Request(data=True), 20.0))
-            at_rest = float(answers[0].message.rsplit("t = ", 1)[1].split()[0]) if answers[0].success else 0.0
-            client.spin(max(0.0, at_rest + 0.8 - (time.monotonic() - started)))   # rest ~0.5 s past the look-ahead
-            deadline = time.monotonic() + 30.0
-            while True:
-                response = client.call(SetBool, "/cnc/interpolator/feed_hold", SetBool.Request(data=False), 20.0)
-                if response.success or time.monotonic() > deadline:
-                    answers.append(response)
-                    break
-                client.spin(0.2)
-        finally:
-            client.close()
+        answers.append(client.call(SetBool, "/cnc/interpolator/feed_hold", SetBool.Request(data=True), 20.0))
+        at_rest = float(answers[0].message.rsplit("t = ", 1)[1].split()[0]) if answers[0].success else 0.0
+        client.spin(max(0.0, at_rest + 0.8 - (time.monotonic() - started)))   # rest ~0.5 s past the look-ahead
+        deadline = time.monotonic() + 30.0
+        while True:
+            response = client.call(SetBool, "/cnc/interpolator/feed_hold", SetBool.Request(data=False), 20.0)
+            if response.success or time.monotonic() > deadline:
+                answers.append(response)
+                break
+            client.spin(0.2)
 
     document = spiral_document(turns=2.0, points=61)
-    outcome, bag, params_file = _run(tmp_path, "hold", document, SPIRAL_PARAMS, on_running=hold_and_resume,
-                                     single_process=True, realtime=True)
+    try:
+        outcome, bag, params_file = _run(tmp_path, "hold", document, SPIRAL_PARAMS, on_running=hold_and_resume,
+                                         single_process=True, realtime=True)
+    finally:
+        client.close()
     assert outcome.status == "done", outcome.summary()
     assert [a.success for a in answers] == [True, True], [a.message for a in answers]
     planned = _offline(document, params_file).series["time"].size

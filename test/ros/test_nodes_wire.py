@@ -75,7 +75,8 @@ def test_trajectory_layout_is_plain_cdr_for_rclpy_and_rosbags(n):
     raw = layout.encode(2, 3_000_000, q, v, a)
     msg = deserialize_message(raw, JointTrajectory)
     assert list(msg.joint_names) == AXES and (msg.header.stamp.sec, msg.header.stamp.nanosec) == (2, 3_000_000)
-    assert np.array_equal([p.positions for p in msg.points], q) and np.array_equal([p.accelerations for p in msg.points], a)
+    assert np.array_equal([p.positions for p in msg.points], q)
+    assert np.array_equal([p.accelerations for p in msg.points], a)
     assert [p.time_from_start.nanosec for p in msg.points] == [i * 1_000_000 for i in range(n)]
     other = get_typestore(Stores.ROS2_JAZZY).deserialize_cdr(raw, "trajectory_msgs/msg/JointTrajectory")
     assert np.array_equal(np.array([p.velocities for p in other.points]), v)

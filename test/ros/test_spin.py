@@ -140,11 +140,12 @@ print("clean end", flush=True)
 '''
 
 
+@pytest.mark.parametrize("kind", ["waitset", "events"])
 @pytest.mark.parametrize("signal_name", ["SIGINT", "SIGTERM"])
-def test_a_signal_ends_the_spin_loop_cleanly(signal_name):
+def test_a_signal_ends_the_spin_loop_cleanly(signal_name, kind):
     import signal
 
-    process = subprocess.Popen([sys.executable, "-c", SIGNALLED, "waitset"], stdout=subprocess.PIPE, text=True)
+    process = subprocess.Popen([sys.executable, "-c", SIGNALLED, kind], stdout=subprocess.PIPE, text=True)
     try:
         assert process.stdout.readline().strip() == "spinning"
         time.sleep(0.3)

@@ -41,8 +41,9 @@ MACHINE = Param("machine", "five_axis_trt", "machine name (config/machines/NAME.
 BRANCH = Param("branch", "auto", "A/C inverse-kinematics branch", choices=("auto", "positive", "negative"))
 CHECK_STROKES = Param("check_strokes", True, "stroke violations of the axis references are errors")
 SETTLE_TIME = Param("settle_time", 0.2, "seconds the end pose is held after the feed profile [s]", 0.0, 60.0)
-EXECUTOR = Param("executor", "waitset", "executor of the node's process (see nurbs_cnc.ros.spin)",
-                 choices=("waitset", "events", "single"))
+EXECUTOR = Param("executor", "auto", "executor of the node's process: auto = events for a node of its own, "
+                 "waitset for the composed graph (see nurbs_cnc.ros.spin)",
+                 choices=("auto", "waitset", "events", "single"))
 
 
 def state_message(node: str, state: str, **fields) -> str:
@@ -71,7 +72,9 @@ def node_main(factory, argv=None) -> int:
         print(f"{getattr(factory, '__name__', 'node')}: error: {error}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    kind = node.get_parameter("executor").value if node.has_parameter("executor") else "waitset"
+    from nurbs_cnc.ros.spin import resolve
+
+    kind = resolve(node.get_parameter("executor").value if node.has_parameter("executor") else "auto", 1)
     # rclpy's first log call scans every loaded module (inspect.getmodule, ~30 ms); done here it
     # does not fall into a run's first second
     node.get_logger().info(f"spinning ({kind} executor)")
