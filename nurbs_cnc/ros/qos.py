@@ -13,6 +13,8 @@
 * ``STREAM_LIVE`` - what the lockstep nodes *request* on those streams: the same, volatile, so
   a node that (re)joins never replays old samples into the exchange. A volatile request
   matches a transient-local offer.
+* ``LOCKSTEP`` - what the plant and the servos request on the pair they exchange every step
+  (joint_states, axis_effort): best-effort (see below).
 * ``BLOCKS`` - ``axis_reference`` offers: as STREAM with a history of blocks (100 samples of
   ~15 kB each), not of samples.
 """
@@ -44,6 +46,18 @@ STREAM_LIVE = QoSProfile(
     depth=STREAM_DEPTH,
     history=HistoryPolicy.KEEP_LAST,
     reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+# The lockstep pair (joint_states -> servos, axis_effort -> plant) read best-effort: the plant
+# re-sends an unanswered joint state every resend_period and a servo answers a re-sent state
+# again, so the exchange recovers a lost sample by itself; a reliable reader would cost the
+# writer a timer restart (an event-thread wake-up) per sample and reader. The writers still
+# offer reliable, transient-local: a recorder gets every sample.
+LOCKSTEP = QoSProfile(
+    depth=100,
+    history=HistoryPolicy.KEEP_LAST,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
     durability=DurabilityPolicy.VOLATILE,
 )
 

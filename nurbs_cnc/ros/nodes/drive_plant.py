@@ -11,6 +11,9 @@ missing, so a late-matched servo never loses step 0. ``tool_state`` (PoseStamped
 forward kinematics of the true axis positions, published per aligned block. After the last
 step the state at t_N is published and ``run_state`` goes to done with a summary.
 
+The plant and the servos read each other best-effort (qos.LOCKSTEP): the re-send above is
+the exchange's own recovery, and it makes a lost sample cost one ``resend_period``.
+
 Watchdog: no complete answer within ``watchdog_timeout`` s -> emergency stop, an ERROR on
 /diagnostics naming the silent axes and whether their servo node is still in the graph (or the
 reference stream and its node when the axis reference stopped), run_state estop with the
@@ -68,7 +71,7 @@ class DrivePlant(Node):
         self.clock_pub = self.create_publisher(Clock, common.CLOCK, qos.STREAM)
         self.state_pub = self.create_publisher(String, common.RUN_STATE, qos.LATCHED)
         # raw: the per-step messages go through fixed CDR layouts (wire.py)
-        self.effort_sub = self.create_subscription(JointState, common.AXIS_EFFORT, self._on_effort, qos.STREAM_LIVE,
+        self.effort_sub = self.create_subscription(JointState, common.AXIS_EFFORT, self._on_effort, qos.LOCKSTEP,
                                                    raw=True)
         self.create_subscription(JointTrajectory, common.AXIS_REFERENCE, self._on_reference, qos.STREAM_LIVE, raw=True)
         self.create_subscription(String, common.RUN_STATE, self._on_state, common.RUN_STATE_SUBSCRIPTION)

@@ -43,7 +43,7 @@ class ServoController(Node):
         self.create_subscription(String, common.RUN_STATE, self._on_state, common.RUN_STATE_SUBSCRIPTION)
         # raw: the per-step messages are read and written through fixed CDR layouts (wire.py)
         self.create_subscription(JointTrajectory, common.AXIS_REFERENCE, self._on_reference, qos.STREAM_LIVE, raw=True)
-        self.create_subscription(JointState, common.JOINT_STATES, self._on_joint_states, qos.STREAM_LIVE, raw=True)
+        self.create_subscription(JointState, common.JOINT_STATES, self._on_joint_states, qos.LOCKSTEP, raw=True)
         self.refs: dict[int, tuple] = {}
         # Reference sets: every run's axis_reference starts with the block at k = 0, which opens a
         # new set (``generation``). A run's step 0 is answered only from a set newer than the one
