@@ -1,10 +1,11 @@
 """Real-time factor of the full 5-axis graph (spiral, Ts = 1 ms) on this machine, and where its
 CPU goes.
 
-    python test/benchmarks/bench_graph.py [--repeat 3] [--executors waitset,events] [--no-candidate]
+    python test/benchmarks/bench_graph.py [--repeat 3] [--executors events,waitset] [--no-candidate]
 
 Configurations: separate processes, one process (``--single-process``), and the demo's
-(separate processes recording a bag), each with the executors named; best of ``--repeat``
+(separate processes recording a bag), each with the executors named (the default ``auto``
+picks events for the separate processes and waitset for the single one); best of ``--repeat``
 runs. Targets (issue 7): RTF >= 1.0 separate, >= 3.0 in one process. The peer, measured in the
 same run, is the offline lockstep (the same servo and plant stages without ROS).
 
@@ -147,7 +148,7 @@ def main() -> None:
     parser.add_argument("--program", default="spiral_toolpath")
     parser.add_argument("--params", default=str(config_path("params", "spiral_5axis.yaml")))
     parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--executors", default="waitset,events")
+    parser.add_argument("--executors", default="events,waitset")
     parser.add_argument("--no-candidate", action="store_true", help="skip the candidate DDS profile")
     args = parser.parse_args()
     claim = None
@@ -175,8 +176,8 @@ def main() -> None:
             for label, single, bag in configs:
                 if single:
                     continue
-                runs = [graph_run(args.program, args.params, single, executors[0], bag) for _ in range(args.repeat)]
-                report(f"{label:22s} {executors[0]:7s}", runs, peer)
+                runs = [graph_run(args.program, args.params, single, "auto", bag) for _ in range(args.repeat)]
+                report(f"{label:22s} auto   ", runs, peer)
             os.environ[environment.PROFILE_VARIABLE] = shipped
             os.environ[environment._OWNED_MARK] = "1"
     if claim is not None:
