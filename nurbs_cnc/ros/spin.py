@@ -3,16 +3,16 @@
 Neither of rclpy's executors suits both ways the graph runs, so ``executor`` (a parameter of
 every node) is ``auto`` by default: the EventsExecutor for a process holding one node, the
 wait-set executor below for the composed graph. Measured with the 5-axis spiral at Ts = 1 ms
-(test/benchmarks/bench_graph.py, median of 3-4 interleaved runs, 2 shared vCPUs at load 4-6):
+(interleaved runs of test/benchmarks/bench_graph.py's configurations, medians, 2 shared vCPUs):
 
-=====================  =================  ==============  ====================
-graph                  executor           real-time f.    servo CPU per step
-=====================  =================  ==============  ====================
-separate processes     events             1.40            145 us
-separate processes     waitset            1.18            178 us
-one process            waitset            3.98            -
-one process            events             2.85            -
-=====================  =================  ==============  ====================
+=====================  ========  ================  ==================  ==========
+graph                  executor  real-time factor  servo CPU per step  runs, load
+=====================  ========  ================  ==================  ==========
+separate processes     events    1.38              127 us              3, ~4
+separate processes     waitset   1.18              163 us              3, ~4
+one process            waitset   6.0               -                   5, ~2.7
+one process            events    5.7               -                   5, ~2.7
+=====================  ========  ================  ==================  ==========
 
 * Across processes every sample wakes its subscriber's thread, and rmw_fastrtps attaches and
   detaches every entity's condition on each wait; the EventsExecutor (``rclpy.experimental``,

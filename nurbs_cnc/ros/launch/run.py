@@ -5,10 +5,16 @@
 The launcher is a client of the graph like any other ROS node: it sets ``program`` on the
 fitter (as a start parameter), calls ``fitter/fit_toolpath``, waits for the interpolator's
 ``run_state`` ready (toolpath + matching feed profile), checks that every stream has its
-subscribers (servos, plant, recorder) so nothing sent at step 0 is lost, calls
-``interpolator/cycle_start`` and follows the plant's ``run_state`` to done or estop. Whatever
-happens it stops every process (SIGINT, then SIGTERM, then SIGKILL; recorder last so the bag
-holds everything) and leaves none behind.
+subscribers (servos, plant, recorder), calls ``interpolator/cycle_start`` and follows the
+plant's ``run_state`` to done or estop (``cycles`` times in the same graph). Whatever happens
+it stops every process (SIGINT, then SIGTERM, then SIGKILL) and leaves none behind.
+
+What reaches the bag: the subscriber check is the launcher's view of the graph; a publisher
+may match the recorder later (discovery is pairwise), which the streams' transient-local
+offer covers (the recorder gets the writer's history from k = 0). A sample the recorder lost
+on a loaded machine is repaired from the writer's history at its next heartbeat, so the
+nodes wait, before exiting, until a recorder has acknowledged everything
+(nurbs_cnc.ros.spin.flush_streams), and the recorder is stopped last.
 """
 from __future__ import annotations
 

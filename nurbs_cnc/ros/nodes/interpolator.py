@@ -2,7 +2,8 @@
 
 Subscribes ``toolpath`` and ``feed_profile`` (latched; paired by the toolpath digest) and
 ``/clock``. Service ``~/cycle_start`` (Trigger) starts a run: ``run_state`` goes to running with
-the run's sample count N, and ``tool_reference`` (geometry_msgs/PoseStamped, stamp t_k = k Ts,
+the run's sample count N (refused while the drive plant still runs or waits to start a run:
+the new references would overtake the ones it executes), and ``tool_reference`` (geometry_msgs/PoseStamped, stamp t_k = k Ts,
 position = tool tip [mm], orientation z-axis = tool axis) is published in aligned blocks of the
 ReferenceStage while k < clock + lookahead.
 

@@ -3,7 +3,13 @@
 Subscribes ``joint_states`` (the plant's sample k) and ``axis_reference``; once it holds both for
 step k it publishes ``axis_effort`` (sensor_msgs/JointState name=[axis], effort=[u_k] V, stamp
 t_k). A re-sent joint state of an answered step gets the same answer again (the controller is
-stepped once per k). Runs start at k = 0 (a new interpolator run resets the controller).
+stepped once per k).
+
+Runs: a run's references start with a block at k = 0, which opens a new reference set, and a
+run's step 0 is answered only from a set newer than the previous run's; the controller is
+reset by the step-0 joint state that follows the plant's ``run_state`` running (published
+just before it, from the plant's process). So a second cycle start works whatever the order
+in which references, run states and joint states arrive (test/ros/test_servo_runs.py).
 
 Parameters: axis, machine, controller, feedforward (see README).
 """
