@@ -16,6 +16,10 @@ publishing) and the rest (interpolator, inverse_kinematics, recorder, launcher),
 context switches per step of both: on 2 vCPUs the exchange is bound by thread wake-ups, not
 by the callbacks.
 
+Then the demo's configuration once more with ``record_answers=False``: the bag without the
+servos' axis_effort answers (5 of the 8 messages per step the recorder receives; the efforts
+are in the joint states).
+
 Unless ``--no-candidate``, the separate-process configurations run again under a candidate
 Fast DDS profile: the shipped loopback profile plus a default data-writer profile with a
 100 ms heartbeat period and a 10 ms NACK suppression. With the default (0) suppression every
@@ -97,7 +101,7 @@ class _Switches:
         return out
 
 
-def graph_run(program: str, params: str, single: bool, executor: str, bag: bool) -> dict:
+def graph_run(program: str, params: str, single: bool, executor: str, bag: bool, answers: bool = True) -> dict:
     from nurbs_cnc.ros.launch.run import RunRequest, run_graph
 
     switches = _Switches()
@@ -105,7 +109,7 @@ def graph_run(program: str, params: str, single: bool, executor: str, bag: bool)
         started = time.monotonic()
         outcome = run_graph(RunRequest(program=program, params_file=params, single_process=single,
                                        parameters={"executor": executor}, log_dir=tmp,
-                                       bag=str(Path(tmp) / "bag") if bag else None,
+                                       bag=str(Path(tmp) / "bag") if bag else None, record_answers=answers,
                                        on_running=switches.on_running))
         total = time.monotonic() - started
     if outcome.status != "done":
@@ -167,6 +171,8 @@ def main() -> None:
         for executor in executors:
             runs = [graph_run(args.program, args.params, single, executor, bag) for _ in range(args.repeat)]
             report(f"{label:22s} {executor:7s}", runs, peer)
+    runs = [graph_run(args.program, args.params, False, "auto", True, answers=False) for _ in range(args.repeat)]
+    report("demo, no axis_effort in the bag (record_answers=False), auto", runs, peer)
     if not args.no_candidate:
         with tempfile.TemporaryDirectory(prefix="bench_graph_dds_") as tmp:
             shipped = os.environ.get(environment.PROFILE_VARIABLE)

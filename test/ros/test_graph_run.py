@@ -96,7 +96,7 @@ def recorded_arrays(bag: dict, ts_ns: int, axes: int) -> dict:
         "tool_reference_axis": np.array([pose(refs[k])[1] for k in ks]),
         "tool_position": np.array([pose(tools[k])[0] for k in ks]),
         "tool_axis": np.array([pose(tools[k])[1] for k in ks]),
-        "effort_answers": len({(_ns(m.header.stamp), m.name[0]) for m in bag["/cnc/axis_effort"]}),
+        "effort_answers": len({(_ns(m.header.stamp), m.name[0]) for m in bag.get("/cnc/axis_effort", ())}),
         "steps": n,
     }
 
@@ -162,13 +162,15 @@ def test_a_second_cycle_start_in_the_same_graph_repeats_the_run_exactly(tmp_path
 def test_fan_graph_composed_and_separate_record_identical_data(tmp_path):
     document = fan_document()
     separate, bag_a, params_file = _run(tmp_path, "fan-a", document, FAN_PARAMS)
-    composed, bag_b, _ = _run(tmp_path, "fan-b", document, FAN_PARAMS, single_process=True)
+    # the composed run's bag without the servos' answers: the efforts are in the joint states
+    composed, bag_b, _ = _run(tmp_path, "fan-b", document, FAN_PARAMS, single_process=True, record_answers=False)
     assert separate.status == composed.status == "done", (separate.summary(), composed.summary())
     _no_process_left(composed)
     a = recorded_arrays(read_bag(bag_a), 1_000_000, 2)
     b = recorded_arrays(read_bag(bag_b), 1_000_000, 2)
+    assert a["effort_answers"] == 2 * a["steps"] and b["effort_answers"] == 0
     for name, value in a.items():
-        assert np.array_equal(value, b[name]), name
+        assert name == "effort_answers" or np.array_equal(value, b[name]), name
     _compare(a, _offline(document, params_file))
 
 

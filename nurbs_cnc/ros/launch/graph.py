@@ -21,8 +21,11 @@ RECORDED = ("toolpath", "feed_profile", "run_state", "tool_reference", "axis_ref
 GLOBAL_RECORDED = ("/clock", "/diagnostics")
 
 
-def recorded_topics() -> list[str]:
-    return [f"{NAMESPACE}/{t}" for t in RECORDED] + list(GLOBAL_RECORDED)
+def recorded_topics(answers: bool = True) -> list[str]:
+    """Fully qualified topics a run's bag records. ``answers=False`` leaves out the servos'
+    ``axis_effort`` answers (5 of the 8 messages per step the recorder receives): their values
+    are in the next joint state's effort array, which the analysis falls back to."""
+    return [f"{NAMESPACE}/{t}" for t in RECORDED if answers or t != "axis_effort"] + list(GLOBAL_RECORDED)
 
 
 def _value(v) -> str:

@@ -53,6 +53,7 @@ class RunRequest:
     watchdog_timeout: float = 2.0
     on_running: object = None             # callback(group) once the plant runs the first cycle (tests use it)
     cycles: int = 1                       # cycle starts in the same graph, each after the last one is done
+    record_answers: bool = True           # the bag holds axis_effort (else the efforts only in joint_states)
 
     def __post_init__(self):
         if not isinstance(self.cycles, int) or self.cycles < 1:
@@ -291,9 +292,9 @@ def run_graph(request: RunRequest) -> RunOutcome:
     try:
         if request.bag:
             outcome.bag = str(request.bag)
+            topics = ",".join(recorded_topics(request.record_answers))
             recorder = group.start_module("bag_recorder", NODE_MODULES["bag_recorder"], [
-                "-p", f"output:={request.bag}", "-p", "topics:=[" + ",".join(recorded_topics()) + "]",
-                "-p", "qos_depth:=100000"])
+                "-p", f"output:={request.bag}", "-p", f"topics:=[{topics}]", "-p", "qos_depth:=100000"])
         if request.single_process:
             group.start("graph", [sys.executable, "-m", COMPOSE_MODULE, *spec.composed()])
         else:
@@ -308,7 +309,7 @@ def run_graph(request: RunRequest) -> RunOutcome:
                    "axis_reference": {"drive_plant", *(f"servo_{a}" for a in axes)},
                    "joint_states": {f"servo_{a}" for a in axes}, "axis_effort": {"drive_plant"}}
         if recorder is not None:
-            for topic in recorded_topics():
+            for topic in recorded_topics(request.record_answers):
                 short = topic.rsplit("/", 1)[-1] if topic.startswith(NAMESPACE) else topic
                 streams.setdefault(short, set()).add("bag_recorder")
 
