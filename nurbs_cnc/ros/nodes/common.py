@@ -62,7 +62,7 @@ def node_main(factory, argv=None) -> int:
     """Start rclpy through the environment module, build the node, spin until SIGINT/SIGTERM."""
     from nurbs_cnc.core.errors import NurbsCncError
     from nurbs_cnc.ros import environment
-    from nurbs_cnc.ros.spin import spin
+    from nurbs_cnc.ros.spin import resolve, spin
 
     argv = sys.argv if argv is None else argv
     rclpy = environment.init(args=argv)
@@ -72,8 +72,6 @@ def node_main(factory, argv=None) -> int:
         print(f"{getattr(factory, '__name__', 'node')}: error: {error}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    from nurbs_cnc.ros.spin import resolve
-
     kind = resolve(node.get_parameter("executor").value if node.has_parameter("executor") else "auto", 1)
     # rclpy's first log call scans every loaded module (inspect.getmodule, ~30 ms); done here it
     # does not fall into a run's first second
