@@ -12,7 +12,7 @@ from nurbs_cnc.analysis.report import ReportOptions, bag_report
 
 ROOT = Path(__file__).resolve().parents[2]
 PROGRAM = ROOT / "bags" / "samples" / "s_curve_xy.csv"
-PARAMS = ROOT / "config" / "params" / "fan_xy.yaml"
+PARAMS = ROOT / "bags" / "samples" / "s_curve_xy.yaml"   # the fan's settings + the S-curve's fit
 
 
 @pytest.mark.ros
@@ -23,11 +23,11 @@ def test_graph_run_report_agrees_with_the_offline_pipeline(tmp_path):
 
     bag = tmp_path / "run"
     outcome = run_graph(RunRequest(program=str(PROGRAM), params_file=str(PARAMS), bag=str(bag),
-                                   parameters={"feedforward": "velocity_acceleration"}, log_dir=str(tmp_path / "logs")))
+                                   log_dir=str(tmp_path / "logs")))
     assert outcome.status == "done", outcome.summary()
     report = bag_report(ReportOptions(bag=bag, output=tmp_path / "report"))
     assert report.status == "complete", report.metrics.coverage.to_dict()
-    config = run_config_from_params(PARAMS, feedforward="velocity_acceleration")
+    config = run_config_from_params(PARAMS)
     from nurbs_cnc.analysis.extract import extract_run
 
     recorded = extract_run(bag)
