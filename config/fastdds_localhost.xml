@@ -51,5 +51,17 @@
         </builtin>
       </rtps>
     </participant>
+
+    <!-- Every writer: NACK suppression 10 ms (at the default 0 each reliable sample restarts a
+         timer in the writer's event thread: one wake-up per sample per reader, half the context
+         switches of a lockstep step) and heartbeats every 100 ms (at the default 3 s a writer
+         that exits waits that long for a recorder to acknowledge its last samples). Measured
+         with test/benchmarks/bench_graph.py: RTF across processes 1.34 -> 1.65, demo 1.11 -> 1.36. -->
+    <data_writer profile_name="nurbs_cnc_writer" is_default_profile="true">
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+        <nackSupressionDuration><sec>0</sec><nanosec>10000000</nanosec></nackSupressionDuration>
+      </times>
+    </data_writer>
   </profiles>
 </dds>

@@ -1,7 +1,7 @@
 """Real-time factor of the full 5-axis graph (spiral, Ts = 1 ms) on this machine, and where its
 CPU goes.
 
-    python test/benchmarks/bench_graph.py [--repeat 3] [--executors events,waitset] [--no-candidate]
+    python test/benchmarks/bench_graph.py [--repeat 3] [--executors events,waitset]
 
 Configurations: separate processes, one process (``--single-process``), and the demo's
 (separate processes recording a bag), each with the executors named (the default ``auto``
@@ -19,13 +19,6 @@ by the callbacks.
 Then the demo's configuration once more with ``record_answers=False``: the bag without the
 servos' axis_effort answers (5 of the 8 messages per step the recorder receives; the efforts
 are in the joint states).
-
-Unless ``--no-candidate``, the separate-process configurations run again under a candidate
-Fast DDS profile: the shipped loopback profile plus a default data-writer profile with a
-100 ms heartbeat period and a 10 ms NACK suppression. With the default (0) suppression every
-reliable sample restarts a timer in the writer's event thread (one wake-up per sample per
-writer); the 3 s default heartbeat makes a writer that exits wait that long before a recorder
-has acknowledged (or asked again for) its last samples.
 """
 from __future__ import annotations
 
@@ -41,14 +34,6 @@ from nurbs_cnc.ros import environment
 
 CRITICAL = ("drive_plant", "servo_")
 
-CANDIDATE_WRITER = """
-    <data_writer profile_name="nurbs_cnc_stream_writer" is_default_profile="true">
-      <times>
-        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
-        <nackSupressionDuration><sec>0</sec><nanosec>10000000</nanosec></nackSupressionDuration>
-      </times>
-    </data_writer>
-  </profiles>"""
 
 
 def offline_steps_per_s(program: str, params: str) -> float:
@@ -140,20 +125,12 @@ def report(label: str, runs: list[dict], peer: float) -> dict:
     return best
 
 
-def _candidate_profile(directory: str) -> str:
-    text = Path(config_path("fastdds_localhost.xml")).read_text()
-    path = Path(directory) / "fastdds_candidate.xml"
-    path.write_text(text.replace("  </profiles>", CANDIDATE_WRITER, 1))
-    return str(path)
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--program", default="spiral_toolpath")
     parser.add_argument("--params", default=str(config_path("params", "spiral_5axis.yaml")))
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--executors", default="events,waitset")
-    parser.add_argument("--no-candidate", action="store_true", help="skip the candidate DDS profile")
     args = parser.parse_args()
     claim = None
     if not os.environ.get("ROS_DOMAIN_ID"):
@@ -173,19 +150,6 @@ def main() -> None:
             report(f"{label:22s} {executor:7s}", runs, peer)
     runs = [graph_run(args.program, args.params, False, "auto", True, answers=False) for _ in range(args.repeat)]
     report("demo, no axis_effort in the bag (record_answers=False), auto", runs, peer)
-    if not args.no_candidate:
-        with tempfile.TemporaryDirectory(prefix="bench_graph_dds_") as tmp:
-            shipped = os.environ.get(environment.PROFILE_VARIABLE)
-            os.environ[environment.PROFILE_VARIABLE] = _candidate_profile(tmp)
-            os.environ.pop(environment._OWNED_MARK, None)          # taken as the user's own profile
-            print("candidate DDS profile (heartbeat 100 ms, NACK suppression 10 ms):")
-            for label, single, bag in configs:
-                if single:
-                    continue
-                runs = [graph_run(args.program, args.params, single, "auto", bag) for _ in range(args.repeat)]
-                report(f"{label:22s} auto   ", runs, peer)
-            os.environ[environment.PROFILE_VARIABLE] = shipped
-            os.environ[environment._OWNED_MARK] = "1"
     if claim is not None:
         claim.release()
 
