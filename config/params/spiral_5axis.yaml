@@ -6,7 +6,11 @@
     machine: five_axis_trt
     branch: negative          # the thesis' A(u) = -acos(sin(u)/sqrt(5)) <= 0
     controller: loop_shaping  # 15 Hz, 60 deg (machine default)
-    feedforward: ""           # "" = the machine's setting; velocity_acceleration for inverse-plant feedforward
+    # Inverse-plant velocity + acceleration feedforward (Ch. 5): without it ("" = the machine's
+    # setting, none) the 15 Hz loops lag the 141 mm/s spiral by up to 1.3 mm at the tool tip and
+    # the lag overshoots the Z and A velocity limits by 2-4 %; with it the tool tip stays within
+    # 1 um of the reference (the thesis reports 40 um).
+    feedforward: velocity_acceleration
     a_max: 1000.0             # tangential limits of seed_cases.yaml
     j_max: 10000.0
     v_max: 200.0

@@ -22,6 +22,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="write the summary and metrics only (no matplotlib needed)")
     parser.add_argument("--settle-tolerance", type=float, default=1e-3, metavar="MM",
                         help="band around the end point for the settling time [mm] (default 0.001)")
+    parser.add_argument("--limit-tolerance", type=float, default=1.0, metavar="PCT",
+                        help="how far over a drive limit the actual motion must go to count as a violation [%%] "
+                             "(default 1: numerical derivatives of motion planned at a limit land a hair above it)")
     parser.add_argument("--json", action="store_true", help="print metrics.json instead of the short summary")
 
 
@@ -30,6 +33,7 @@ def run(args) -> int:
 
     result = bag_report(ReportOptions(bag=args.bag, output=args.output, machine=args.machine,
                                       namespace=args.namespace, plots=not args.no_plots,
-                                      settle_tolerance_mm=args.settle_tolerance))
+                                      settle_tolerance_mm=args.settle_tolerance,
+                                      limit_tolerance_pct=args.limit_tolerance))
     print(result.metrics_path.read_text() if args.json else result.summary())
     return 0

@@ -13,6 +13,7 @@ so an offline run and a recorded bag of the same run report the same numbers. Ad
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -102,9 +103,11 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
 _UNITS = {"mm": ("mm/s", "mm/s^2", "mm/s^3"), "rad": ("rad/s", "rad/s^2", "rad/s^3")}
 
 
-def limit_violations(q, machine, t0: float = 0.0) -> tuple[LimitViolation, ...]:
+def limit_violations(q, machine, t0: float = 0.0, tolerance_pct: float = 0.0) -> tuple[LimitViolation, ...]:
     """Velocity / acceleration / jerk (:func:`axis_derivatives`) and stroke violations of the
-    positions ``q`` (N, n) on ``machine``, ordered by start time. Strictly above the limit counts."""
+    positions ``q`` (N, n) on ``machine``, ordered by start time. A derivative counts when it is
+    strictly above its limit times (1 + tolerance_pct / 100); a stroke bound has no tolerance."""
+    tolerance_pct = _non_negative_pct(tolerance_pct)
     q = np.asarray(q, dtype=float)
     d = axis_derivatives(q, machine.sample_time, t0)
     t_q = t0 + np.arange(q.shape[0]) * machine.sample_time
@@ -114,7 +117,7 @@ def limit_violations(q, machine, t0: float = 0.0) -> tuple[LimitViolation, ...]:
             t, values = d.of(kind)
             limit = getattr(spec, kind)
             x = values[:, i]
-            for i0, i1 in _runs(np.abs(x) > limit):
+            for i0, i1 in _runs(np.abs(x) > limit * (1.0 + tolerance_pct / 100.0)):
                 p = i0 + int(np.argmax(np.abs(x[i0:i1])))
                 out.append(LimitViolation(spec.name, kind, float(t[i0]), float(t[i1 - 1]), float(t[p]),
                                           float(x[p]), float(limit), i1 - i0, unit))
@@ -127,6 +130,12 @@ def limit_violations(q, machine, t0: float = 0.0) -> tuple[LimitViolation, ...]:
                     out.append(LimitViolation(spec.name, "stroke", float(t_q[i0]), float(t_q[i1 - 1]),
                                               float(t_q[p]), float(x[p]), float(bound), i1 - i0, spec.unit))
     return tuple(sorted(out, key=lambda v: (v.t_start, v.axis, v.kind)))
+
+
+def _non_negative_pct(value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+        raise InputError(f"limit tolerance must be a finite percentage >= 0, got {value!r}")
+    return float(value)
 
 
 @dataclass(frozen=True)
@@ -255,6 +264,7 @@ class RunMetrics:
     peak_times : when the largest errors occur [s].
     cycle, feed (None without a feed profile), violations, realtime (None offline), coverage.
     notes : what could not be computed, and why.
+    limit_tolerance_pct : how far over a limit a sample must be to count as a violation [%].
     """
 
     base: dict
@@ -266,13 +276,15 @@ class RunMetrics:
     coverage: Coverage
     actual_source: str
     notes: tuple[str, ...] = field(default_factory=tuple)
+    limit_tolerance_pct: float = 0.0
 
     def to_dict(self) -> dict:
         """base's keys, plus cycle_time, feed_fluctuation, limit_violations, peak_times,
         real_time, coverage, actual_source, notes (JSON-able)."""
         return {**self.base, "cycle_time": self.cycle.to_dict(),
                 "feed_fluctuation": None if self.feed is None else self.feed.to_dict(),
-                "limit_violations": [v.to_dict() for v in self.violations], "peak_times": self.peak_times,
+                "limit_violations": [v.to_dict() for v in self.violations],
+                "limit_tolerance_pct": self.limit_tolerance_pct, "peak_times": self.peak_times,
                 "real_time": None if self.realtime is None else self.realtime.to_dict(),
                 "coverage": self.coverage.to_dict(), "actual_source": self.actual_source, "notes": list(self.notes)}
 
@@ -287,8 +299,15 @@ def contour_distance(data: RunData) -> np.ndarray:
     return polyline_distance(data.tool_reference, data.tool_position)
 
 
-def compute_metrics(data: RunData, *, settle_tolerance_mm: float = 1e-3) -> RunMetrics:
-    """Score ``data`` (N >= 4 samples); see :class:`RunMetrics`."""
+# Numerical derivatives of a motion planned at a limit (Eq. 4.93-4.94) land a hair above it; the
+# feed schedule's own checks allow the same 1 %.
+LIMIT_TOLERANCE_PCT = 1.0
+
+
+def compute_metrics(data: RunData, *, settle_tolerance_mm: float = 1e-3,
+                    limit_tolerance_pct: float = LIMIT_TOLERANCE_PCT) -> RunMetrics:
+    """Score ``data`` (N >= 4 samples); see :class:`RunMetrics`. A limit is violated where the
+    actual motion exceeds it by more than ``limit_tolerance_pct`` [%]."""
     if data.n_samples < 4:
         raise InputError(f"a run needs at least 4 samples to be scored (finite differences), got {data.n_samples}")
     base = run_metrics(machine=data.machine, time=data.time, axis_reference=data.axis_reference,
@@ -313,5 +332,6 @@ def compute_metrics(data: RunData, *, settle_tolerance_mm: float = 1e-3) -> RunM
     except InputError as error:
         notes.append(f"feed fluctuation not computed: {error}")
     return RunMetrics(base=base, peak_times=peaks, cycle=cycle_time(data, settle_tolerance_mm), feed=feed,
-                      violations=limit_violations(data.actual, data.machine, float(t[0])), realtime=real_time(data),
-                      coverage=data.coverage, actual_source=data.actual_source, notes=tuple(notes))
+                      violations=limit_violations(data.actual, data.machine, float(t[0]), limit_tolerance_pct),
+                      realtime=real_time(data), coverage=data.coverage, actual_source=data.actual_source,
+                      notes=tuple(notes), limit_tolerance_pct=float(limit_tolerance_pct))

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from nurbs_cnc.analysis.data import RunData
-from nurbs_cnc.analysis.metrics import RunMetrics, compute_metrics
+from nurbs_cnc.analysis.metrics import LIMIT_TOLERANCE_PCT, RunMetrics, compute_metrics
 from nurbs_cnc.core.errors import InputError
 
 __all__ = ["ReportOptions", "ReportResult", "bag_report", "write_report"]
@@ -29,7 +29,8 @@ class ReportOptions:
     """bag: bag directory or .mcap; output: report directory (created); machine: name or
     path (default: the one the run names); namespace: the run's topic namespace (default: found
     by topic names); plots: draw the PNGs (needs the plot extra); settle_tolerance_mm: the
-    settling band of the cycle time [mm]."""
+    settling band of the cycle time [mm]; limit_tolerance_pct: how far over a drive limit the
+    actual motion must go to count as a violation [%]."""
 
     bag: str | Path
     output: str | Path
@@ -37,11 +38,15 @@ class ReportOptions:
     namespace: str | None = None
     plots: bool = True
     settle_tolerance_mm: float = 1e-3
+    limit_tolerance_pct: float = LIMIT_TOLERANCE_PCT
 
     def __post_init__(self):
         if not (isinstance(self.settle_tolerance_mm, (int, float)) and math.isfinite(self.settle_tolerance_mm)
                 and self.settle_tolerance_mm > 0):
             raise InputError(f"settle tolerance must be a finite number > 0 mm, got {self.settle_tolerance_mm!r}")
+        t = self.limit_tolerance_pct
+        if isinstance(t, bool) or not (isinstance(t, (int, float)) and math.isfinite(t) and t >= 0):
+            raise InputError(f"limit tolerance must be a finite percentage >= 0, got {t!r}")
 
 
 @dataclass(frozen=True)
@@ -78,7 +83,7 @@ class ReportResult:
 
 
 def write_report(data: RunData, output, *, plots: bool = True, settle_tolerance_mm: float = 1e-3,
-                 title: str | None = None) -> ReportResult:
+                 limit_tolerance_pct: float = LIMIT_TOLERANCE_PCT, title: str | None = None) -> ReportResult:
     """Score ``data`` and write its report into ``output``; usable on an offline run too
     (``RunData.from_offline``)."""
     from nurbs_cnc.analysis.summary import render_summary
@@ -86,7 +91,7 @@ def write_report(data: RunData, output, *, plots: bool = True, settle_tolerance_
     out = Path(output)
     if out.exists() and not out.is_dir():
         raise InputError(f"report output {out} exists and is not a directory")
-    metrics = compute_metrics(data, settle_tolerance_mm=settle_tolerance_mm)
+    metrics = compute_metrics(data, settle_tolerance_mm=settle_tolerance_mm, limit_tolerance_pct=limit_tolerance_pct)
     notes = list(metrics.notes)
     figures = {}
     out.mkdir(parents=True, exist_ok=True)
@@ -121,6 +126,7 @@ def bag_report(options: ReportOptions) -> ReportResult:
         require_matplotlib()
     data = extract_run(options.bag, machine=options.machine, namespace=options.namespace)
     return write_report(data, options.output, plots=options.plots, settle_tolerance_mm=options.settle_tolerance_mm,
+                        limit_tolerance_pct=options.limit_tolerance_pct,
                         title=Path(data.source).name or str(options.bag))
 
 

@@ -86,7 +86,10 @@ def _limits(data: RunData, metrics: RunMetrics) -> list[str]:
              "units mm or rad per s^k).", ""]
     lines += _table(["axis", "velocity", "acceleration", "jerk", "samples off stroke"], rows)
     v = metrics.violations
-    lines += ["", f"**{len(v)} limit violation{'s' if len(v) != 1 else ''}**" + (":" if v else " - none.")]
+    over = (f" (more than {number(metrics.limit_tolerance_pct)} % over a limit)" if metrics.limit_tolerance_pct
+            else " (over a limit)")
+    lines += ["", f"**{len(v)} limit violation{'s' if len(v) != 1 else ''}**{over}:" if v
+              else f"**No limit violation**{over}."]
     if v:
         lines.append("")
         listed = [[x.axis, x.kind, f"{number(x.t_start)} - {number(x.t_end)}", number(x.t_peak), number(x.peak),

@@ -263,15 +263,19 @@ class BagPlayer:
                 next_clock = wall_start
             target = wall_start + int((message.log_time_ns - bag_start) / rate)
             while True:
+                before = wall_start
                 if clock_period is not None and next_clock < target:
                     wall_start, target = self._wait_until(next_clock, wall_start, target, stop)
+                    next_clock += wall_start - before           # a pause shifts the ticks too
                     if stop.is_set():
                         return False
-                    bag_now = bag_start + int((time.perf_counter_ns() - wall_start) * rate)
-                    self._publish_clock(bag_now)
+                    # The tick's scheduled bag time, not the wake-up's: a late tick must not run
+                    # the clock ahead of the next message (or past the end of the bag).
+                    self._publish_clock(bag_start + int((next_clock - wall_start) * rate))
                     next_clock += clock_period
                     continue
                 wall_start, target = self._wait_until(target, wall_start, target, stop)
+                next_clock += wall_start - before
                 break
             if stop.is_set():
                 return False

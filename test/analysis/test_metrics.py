@@ -132,6 +132,33 @@ def test_jerk_and_velocity_violations_are_reported_with_axis_time_and_value():
     assert summary["y"]["velocity"]["samples_over"] == velocity[0].samples
 
 
+def test_limit_tolerance_separates_a_hair_over_from_a_violation():
+    """A ramp at 0.5 % over the y velocity limit passes the default 1 % tolerance, one at 3 % over
+    does not; with no tolerance both count. The limits table keeps the exact peaks either way."""
+    t = samples(0.4)
+    limit = XY.axis("y").velocity
+    y = 100.0 + np.where(t < 0.2, 1.005 * limit * t, 1.005 * limit * 0.2 + 1.03 * limit * (t - 0.2))
+    q = np.column_stack([np.full(t.size, 150.0), y])
+    strict = [v for v in limit_violations(q, XY) if v.kind == "velocity"]
+    assert [round(v.ratio, 6) for v in strict] == [1.03]    # one run: 1.005 then 1.03, peak 1.03
+    assert strict[0].t_start == pytest.approx(TS, abs=1e-12)
+    tolerant = [v for v in limit_violations(q, XY, tolerance_pct=1.0) if v.kind == "velocity"]
+    # from the central difference across the kink (1.0175 x the limit) on
+    assert len(tolerant) == 1 and tolerant[0].t_start == pytest.approx(0.2, abs=1e-9)
+    assert not [v for v in limit_violations(q, XY, tolerance_pct=3.5) if v.kind == "velocity"]
+
+    def velocity(m):
+        return [v for v in m.violations if v.kind == "velocity"]
+
+    m = compute_metrics(xy_data(t, q, q))
+    assert m.limit_tolerance_pct == 1.0 and velocity(m) == tolerant
+    assert m.base["limits_actual"]["y"]["velocity"]["ratio"] == pytest.approx(1.03, rel=1e-9)
+    assert velocity(compute_metrics(xy_data(t, q, q), limit_tolerance_pct=0.0)) == strict
+    for bad in (-1.0, float("nan"), "1"):
+        with pytest.raises(InputError, match="limit tolerance must be a finite percentage >= 0"):
+            limit_violations(q, XY, tolerance_pct=bad)
+
+
 def test_stroke_violation_names_the_bound():
     t = samples(0.2)
     x = 295.0 + 50.0 * t                                 # passes 300 mm at t = 0.1

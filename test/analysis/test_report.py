@@ -88,7 +88,10 @@ def test_report_files_and_summary_numbers(xy_run, xy_bag, tmp_path):
     written = json.loads(result.metrics_path.read_text())
     assert written["axis_tracking_error"] == base["axis_tracking_error"]
     assert written["cycle_time"] == m.cycle.to_dict()
-    assert len(written["limit_violations"]) == len(m.violations)
+    assert len(written["limit_violations"]) == len(m.violations) and written["limit_tolerance_pct"] == 1.0
+    n = len(m.violations)
+    assert (f"**{n} limit violation{'s' if n != 1 else ''}** (more than 1 % over a limit):" if n else
+            "**No limit violation** (more than 1 % over a limit).") in text
 
 
 def test_truncated_bag_reports_the_recovered_fraction(xy_run, xy_bag, tmp_path):
@@ -177,6 +180,8 @@ def test_cli_errors_are_one_line(xy_bag, tmp_path, capsys):
     assert "no /other/tool_reference topic" in capsys.readouterr().err
     assert main(["bag", "report", str(xy_bag), "-o", str(tmp_path / "r"), "--settle-tolerance", "0"]) == 2
     assert "settle tolerance must be a finite number > 0 mm" in capsys.readouterr().err
+    assert main(["bag", "report", str(xy_bag), "-o", str(tmp_path / "r"), "--limit-tolerance", "-1"]) == 2
+    assert "limit tolerance must be a finite percentage >= 0, got -1.0" in capsys.readouterr().err
 
 
 def test_missing_topics_and_machine_are_named(xy_run, tmp_path):

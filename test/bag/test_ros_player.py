@@ -139,6 +139,18 @@ def test_topic_selection_and_bag_time_on_clock(tmp_path, cdr, processes, wait_js
     assert len(stamps) >= 0.7 * 50 * span / 1e9
     assert np.all(np.diff(stamps) > 0)
     assert stamps.min() >= recorded[0][2] and stamps.max() <= recorded[-1][2]  # bag time, not sim time
+    # /clock never runs ahead of the stream: a tick shows at most the log time of the next message
+    by_publication = sorted(received, key=lambda r: r[3])
+    a_times = iter([r[2] for r in only_a])
+    ahead, pending = [], []
+    for topic, data, _, _ in by_publication:
+        if topic == "/clock":
+            pending.append(typestore.deserialize_cdr(bytes.fromhex(data), "rosgraph_msgs/msg/Clock").clock)
+        elif topic == "/p/a":
+            log_time = next(a_times)
+            ahead += [c for c in pending if c.sec * 10**9 + c.nanosec > log_time]
+            pending = []
+    assert not ahead
     played = np.diff([r[2] for r in received if r[0] == "/p/a"])
     _assert_timing(np.abs(played - np.diff([r[2] for r in only_a]) / 2))
 

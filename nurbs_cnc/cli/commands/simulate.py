@@ -86,11 +86,14 @@ def _handler(args) -> int:
           f"{m['contour_error_mm_max'] * 1e3:.3f} um; orientation error max {m['orientation_error_rad_max']:.3g} rad")
     if "contour_error_eq_4_95_mm_max" in m:
         print(f"  contour error (Eq. 4.95) max {m['contour_error_eq_4_95_mm_max'] * 1e3:.3f} um")
-    over = [f"{a}.{kind} x{v[kind]['ratio']:.2f}" for a, v in m["limits_actual"].items()
-            for kind in ("velocity", "acceleration", "jerk") if v[kind]["ratio"] > 1.0]
+    from nurbs_cnc.analysis.metrics import LIMIT_TOLERANCE_PCT
+
+    over = [f"{a}.{kind} x{v[kind]['ratio']:.3f}" for a, v in m["limits_actual"].items()
+            for kind in ("velocity", "acceleration", "jerk") if v[kind]["ratio"] > 1.0 + LIMIT_TOLERANCE_PCT / 100]
     over += [f"{a}.stroke ({v['stroke_samples_out']} samples out)" for a, v in m["limits_actual"].items()
              if v.get("stroke_samples_out")]
-    print("  limit violations of the actual motion: " + (", ".join(over) if over else "none"))
+    print(f"  limit violations of the actual motion (more than {LIMIT_TOLERANCE_PCT:g} % over): "
+          + (", ".join(over) if over else "none"))
     print(f"  final tool tip error {m['final_tool_tip_error_mm'] * 1e3:.3f} um")
     print(f"wrote {npz} and {summary}")
     return 0
