@@ -25,6 +25,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--limit-tolerance", type=float, default=1.0, metavar="PCT",
                         help="how far over a drive limit the actual motion must go to count as a violation [%%] "
                              "(default 1: numerical derivatives of motion planned at a limit land a hair above it)")
+    parser.add_argument("--cycle", type=int, default=None, metavar="N",
+                        help="which cycle of a bag that recorded several cycle starts (`run --cycles`; default: "
+                             "the last)")
     parser.add_argument("--json", action="store_true", help="print metrics.json instead of the short summary")
 
 
@@ -34,6 +37,6 @@ def run(args) -> int:
     result = bag_report(ReportOptions(bag=args.bag, output=args.output, machine=args.machine,
                                       namespace=args.namespace, plots=not args.no_plots,
                                       settle_tolerance_mm=args.settle_tolerance,
-                                      limit_tolerance_pct=args.limit_tolerance))
+                                      limit_tolerance_pct=args.limit_tolerance, cycle=args.cycle))
     print(result.metrics_path.read_text() if args.json else result.summary())
     return 0

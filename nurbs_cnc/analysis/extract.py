@@ -15,6 +15,7 @@ encoders to within their resolution; without tool_state, the encoders themselves
 """
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import json
 import math
@@ -58,7 +59,28 @@ class BagRun:
     file_bytes: int | None
     documents: dict = field(default_factory=dict)
     run_states: list = field(default_factory=list)
+    run_state_times: list = field(default_factory=list)    # receive time of each run state [ns]
     diagnostics: list = field(default_factory=list)
+
+    def cycles(self) -> list[int]:
+        """The run numbers (>= 1) the run states name: one per cycle start in the graph."""
+        return sorted({s["run"] for s in self.run_states if isinstance(s.get("run"), int) and s["run"] >= 1})
+
+    def cycle_window(self, cycle: int) -> tuple[float, float]:
+        """(after, up to] receive times [ns] of cycle ``cycle``'s messages: the boundaries lie
+        halfway between one cycle's last run state and the next one's first (the launcher
+        cycle-starts only after the last run is done, so nothing of either run falls between)."""
+        def times(number):
+            return [t for s, t in zip(self.run_states, self.run_state_times) if s.get("run") == number]
+
+        cycles = self.cycles()
+        i = cycles.index(cycle)
+        low = high = None
+        if i > 0:
+            low = 0.5 * (max(times(cycles[i - 1])) + min(times(cycle)))
+        if i + 1 < len(cycles):
+            high = 0.5 * (max(times(cycle)) + min(times(cycles[i + 1])))
+        return (-math.inf if low is None else low), (math.inf if high is None else high)
 
 
 def _message_class(type_name: str):
@@ -108,13 +130,13 @@ def _read(path, namespace: str | None) -> tuple[BagRun, dict]:
     for message in reader.messages(topics=list(roles.values()) + documents):
         role = role_of.get(message.topic)
         if role is None:
-            _document(run, deserialize_message(message.data, string).data, message.topic)
+            _document(run, deserialize_message(message.data, string).data, message.topic, message.log_time_ns)
         else:
             raw[role].append((message.data, message.log_time_ns))
     return run, raw
 
 
-def _document(run: BagRun, text: str, topic: str) -> None:
+def _document(run: BagRun, text: str, topic: str, log_time_ns: int) -> None:
     try:
         data = json.loads(text)
     except ValueError:
@@ -126,6 +148,7 @@ def _document(run: BagRun, text: str, topic: str) -> None:
         run.documents[fmt] = (text, topic)        # latched: the last one describes the run
     elif "state" in data:
         run.run_states.append(data)
+        run.run_state_times.append(log_time_ns)
 
 
 def _stamp_ns(stamp) -> int:
@@ -388,14 +411,37 @@ def _diagnostics(raw) -> tuple[DiagnosticEvent, ...]:
     return tuple(events)
 
 
-def extract_run(bag, *, machine=None, namespace: str | None = None) -> RunData:
+def _select_cycle(run: BagRun, raw: dict, cycle: int | None) -> tuple[BagRun, dict, str | None]:
+    """Keep one cycle of a bag that recorded several cycle starts (simulated time restarts at
+    each, so their samples share stamps): ``cycle``, by default the last."""
+    cycles = run.cycles()
+    if cycle is not None:
+        if isinstance(cycle, bool) or not isinstance(cycle, int) or cycle < 1:
+            raise InputError(f"cycle must be an integer >= 1, got {cycle!r}")
+        if cycle not in cycles:
+            held = f"cycles {cycles}" if cycles else "no cycle start (no run state names a run)"
+            raise InputError(f"{run.path}: the bag holds {held}, not cycle {cycle}")
+    if len(cycles) <= 1:
+        return run, raw, None
+    chosen = cycles[-1] if cycle is None else cycle
+    low, high = run.cycle_window(chosen)
+    raw = {role: [(data, t) for data, t in items if low < t <= high] for role, items in raw.items()}
+    kept = [(s, t) for s, t in zip(run.run_states, run.run_state_times) if s.get("run") in (chosen, 0, None)]
+    run = dataclasses.replace(run, run_states=[s for s, _ in kept], run_state_times=[t for _, t in kept])
+    return run, raw, (f"the bag holds {len(cycles)} cycles (runs {', '.join(map(str, cycles))}); this report "
+                      f"covers cycle {chosen} (--cycle N for another)")
+
+
+def extract_run(bag, *, machine=None, namespace: str | None = None, cycle: int | None = None) -> RunData:
     """:class:`RunData` of the run recorded in ``bag`` (directory or .mcap; a bag whose recorder
     was killed is read up to its last complete chunk). ``machine``: name, path or Machine
-    (default: the one the run state or the feed profile names)."""
+    (default: the one the run state or the feed profile names). ``cycle``: which cycle of a
+    bag that recorded several cycle starts (default: the last)."""
     from nurbs_cnc.io.feed_document import FeedDocument
     from nurbs_cnc.io.toolpath_document import ToolpathDocument
 
     run, raw = _read(bag, namespace)
+    run, raw, cycle_note = _select_cycle(run, raw, cycle)
     machine = _machine(machine, run)
     streams = _streams(raw, run.topics, machine)
     used = {name: s for name, s in streams.items() if name != "axis_effort" or s.k.size}
@@ -433,4 +479,4 @@ def extract_run(bag, *, machine=None, namespace: str | None = None) -> RunData:
                    tool_axis=tool[:, 3:], actual_source=source, measured=encoder,
                    s=None if feed is None else feed.profile.s(time), wall_time=wall, toolpath=toolpath, feed=feed,
                    run_states=states, diagnostics=_diagnostics(raw.get("diagnostics")), coverage=coverage,
-                   source=str(run.path), notes=(note,) if note else ())
+                   source=str(run.path), notes=tuple(n for n in (cycle_note, note) if n))

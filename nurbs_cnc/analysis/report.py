@@ -30,7 +30,8 @@ class ReportOptions:
     path (default: the one the run names); namespace: the run's topic namespace (default: found
     by topic names); plots: draw the PNGs (needs the plot extra); settle_tolerance_mm: the
     settling band of the cycle time [mm]; limit_tolerance_pct: how far over a drive limit the
-    actual motion must go to count as a violation [%]."""
+    actual motion must go to count as a violation [%]; cycle: which cycle of a bag that recorded
+    several cycle starts (default: the last)."""
 
     bag: str | Path
     output: str | Path
@@ -39,6 +40,7 @@ class ReportOptions:
     plots: bool = True
     settle_tolerance_mm: float = 1e-3
     limit_tolerance_pct: float = LIMIT_TOLERANCE_PCT
+    cycle: int | None = None
 
     def __post_init__(self):
         if not (isinstance(self.settle_tolerance_mm, (int, float)) and math.isfinite(self.settle_tolerance_mm)
@@ -124,7 +126,7 @@ def bag_report(options: ReportOptions) -> ReportResult:
         from nurbs_cnc.analysis.plots import require_matplotlib
 
         require_matplotlib()
-    data = extract_run(options.bag, machine=options.machine, namespace=options.namespace)
+    data = extract_run(options.bag, machine=options.machine, namespace=options.namespace, cycle=options.cycle)
     return write_report(data, options.output, plots=options.plots, settle_tolerance_mm=options.settle_tolerance_mm,
                         limit_tolerance_pct=options.limit_tolerance_pct,
                         title=Path(data.source).name or str(options.bag))

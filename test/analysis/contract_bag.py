@@ -111,14 +111,14 @@ class RunArrays:
 
 
 def write_contract_bag(path, run: RunArrays, *, rtf: float = 2.0, namespace: str = "/cnc", points: int = 50,
-                       chunk_size: int = 64 * 1024, skip: set = frozenset(), roles=None) -> None:
+                       chunk_size: int = 64 * 1024, skip: set = frozenset(), roles=None, cycles: int = 1,
+                       cycle_offset_mm: float = 0.0) -> None:
     """A bag as the node graph records it: latched documents first, then per sample k the tool
     reference, the axis references (``points`` per message, sent ahead), the joint state, one
     effort per axis and the tool state; receive times advance ``1/rtf`` wall s per simulated s.
-    ``skip``: (role, k) pairs left out; ``roles``: the stream roles to write (default all)."""
-    names = run.axis_names
-    ts_ns = int(round(run.sample_time * NS))
-    n = run.axis_reference.shape[0]
+    ``skip``: (role, k) pairs left out; ``roles``: the stream roles to write (default all);
+    ``cycles``: cycle starts in the same graph, cycle c's measured positions moved by
+    c * ``cycle_offset_mm``."""
     roles = set(roles or ("tool_reference", "axis_reference", "joint_states", "axis_effort", "tool_state",
                           "diagnostics"))
     types = {"tool_reference": "geometry_msgs/msg/PoseStamped", "axis_reference": "trajectory_msgs/msg/JointTrajectory",
@@ -141,43 +141,58 @@ def write_contract_bag(path, run: RunArrays, *, rtf: float = 2.0, namespace: str
         for suffix, text in run.documents.items():
             writer.write(topic[suffix], string(text), log)
             log += 1000
-        for state in run.run_states:
-            writer.write(topic["run_state"], string(json.dumps({**state, "state": "running"})), log)
-            log += 1000
+        for cycle in range(cycles):
+            log = _write_cycle(writer, run, topic, roles, skip, rtf, points, log, cycle + 1,
+                               cycle * cycle_offset_mm) + NS // 10     # 0.1 s to the next cycle start
 
-        def wall(k: int, offset: int) -> int:
-            return WALL0 + NS // 1000 + int(round(k * ts_ns / rtf)) + offset
 
-        for k in range(n):
-            t = k * ts_ns
-            if "tool_reference" in roles and ("tool_reference", k) not in skip:
-                writer.write(topic["tool_reference"],
-                             pose_stamped(t, run.tool_reference[k], run.tool_reference_axis[k]), wall(k, 1))
-            if "axis_reference" in roles and k % points == 0:
-                k1 = min(n, k + points)
-                writer.write(topic["axis_reference"],
-                             trajectory(t, names, ts_ns, run.axis_reference[k:k1], run.axis_reference_velocity[k:k1],
-                                        run.axis_reference_acceleration[k:k1]), wall(k, 2))
-            writer.write(topic["clock"], _cdr(T["rosgraph_msgs/msg/Clock"](clock=_time(t)), "rosgraph_msgs/msg/Clock"),
-                         wall(k, 3))
-            if "joint_states" in roles and ("joint_states", k) not in skip:
-                held = run.effort[k - 1] if k > 0 else np.zeros(len(names))
-                writer.write(topic["joint_states"], joint_state(t, names, run.measured[k], run.measured_velocity[k],
-                                                                held), wall(k, 4))
-            if "axis_effort" in roles:
-                for i, name in enumerate(names):
-                    if ("axis_effort", k) not in skip:
-                        writer.write(topic["axis_effort"], joint_state(t, [name], effort=[run.effort[k, i]]),
-                                     wall(k, 5 + i))
-            if "tool_state" in roles and ("tool_state", k) not in skip:
-                writer.write(topic["tool_state"], pose_stamped(t, run.tool_position[k], run.tool_axis[k]), wall(k, 20))
-            if "diagnostics" in roles and k % 1000 == 999:
-                writer.write(topic["diagnostics"], diagnostic(t, 0, "drive_plant: real time", "running",
-                                                              real_time_factor=f"{rtf:.3f}"), wall(k, 30))
-        end = wall(n, 0)
-        for state in run.run_states:
-            writer.write(topic["run_state"], string(json.dumps(state)), end)
-            end += 1000
-        if "diagnostics" in roles:
-            writer.write(topic["diagnostics"], diagnostic((n - 1) * ts_ns, 1, "drive_plant: limits",
-                                                          "jerk limit exceeded on x"), end)
+def _write_cycle(writer, run, topic, roles, skip, rtf, points, log, number, offset_mm) -> int:
+    """One cycle (run ``number``, simulated time from 0 again) from wall time ``log``; the
+    measured positions moved by ``offset_mm`` (to tell cycles apart). Returns the last log time."""
+    names = run.axis_names
+    ts_ns = int(round(run.sample_time * NS))
+    n = run.axis_reference.shape[0]
+    measured = run.measured + offset_mm
+    for state in run.run_states:
+        writer.write(topic["run_state"], string(json.dumps({**state, "state": "running", "run": number})), log)
+        log += 1000
+    start = log
+
+    def wall(k: int, offset: int) -> int:
+        return start + NS // 1000 + int(round(k * ts_ns / rtf)) + offset
+
+    for k in range(n):
+        t = k * ts_ns
+        if "tool_reference" in roles and ("tool_reference", k) not in skip:
+            writer.write(topic["tool_reference"],
+                         pose_stamped(t, run.tool_reference[k], run.tool_reference_axis[k]), wall(k, 1))
+        if "axis_reference" in roles and k % points == 0:
+            k1 = min(n, k + points)
+            writer.write(topic["axis_reference"],
+                         trajectory(t, names, ts_ns, run.axis_reference[k:k1], run.axis_reference_velocity[k:k1],
+                                    run.axis_reference_acceleration[k:k1]), wall(k, 2))
+        writer.write(topic["clock"], _cdr(T["rosgraph_msgs/msg/Clock"](clock=_time(t)), "rosgraph_msgs/msg/Clock"),
+                     wall(k, 3))
+        if "joint_states" in roles and ("joint_states", k) not in skip:
+            held = run.effort[k - 1] if k > 0 else np.zeros(len(names))
+            writer.write(topic["joint_states"], joint_state(t, names, measured[k], run.measured_velocity[k],
+                                                            held), wall(k, 4))
+        if "axis_effort" in roles:
+            for i, name in enumerate(names):
+                if ("axis_effort", k) not in skip:
+                    writer.write(topic["axis_effort"], joint_state(t, [name], effort=[run.effort[k, i]]),
+                                 wall(k, 5 + i))
+        if "tool_state" in roles and ("tool_state", k) not in skip:
+            writer.write(topic["tool_state"], pose_stamped(t, run.tool_position[k] + offset_mm, run.tool_axis[k]),
+                         wall(k, 20))
+        if "diagnostics" in roles and k % 1000 == 999:
+            writer.write(topic["diagnostics"], diagnostic(t, 0, "drive_plant: real time", "running",
+                                                          real_time_factor=f"{rtf:.3f}"), wall(k, 30))
+    end = wall(n, 0)
+    for state in run.run_states:
+        writer.write(topic["run_state"], string(json.dumps({**state, "run": number})), end)
+        end += 1000
+    if "diagnostics" in roles:
+        writer.write(topic["diagnostics"], diagnostic((n - 1) * ts_ns, 1, "drive_plant: limits",
+                                                      "jerk limit exceeded on x"), end)
+    return end

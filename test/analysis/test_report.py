@@ -94,6 +94,26 @@ def test_report_files_and_summary_numbers(xy_run, xy_bag, tmp_path):
             "**No limit violation** (more than 1 % over a limit).") in text
 
 
+def test_a_bag_of_two_cycles_reports_one_cycle_by_its_run_states(xy_run, xy_bag, tmp_path):
+    """`run --cycles 2` records two runs whose simulated time both start at 0: the report takes
+    the last by default, the other with cycle=1, and says so; cycle 1 is the one-cycle bag's run."""
+    bag = xy_run.bag(tmp_path / "two", cycles=2, cycle_offset_mm=0.01)
+    single = bag_report(ReportOptions(bag=xy_bag, output=tmp_path / "single", plots=False)).metrics
+    last = bag_report(ReportOptions(bag=bag, output=tmp_path / "last", plots=False))
+    first = bag_report(ReportOptions(bag=bag, output=tmp_path / "first", plots=False, cycle=1))
+    for result, number in ((last, 2), (first, 1)):
+        assert result.status == "complete" and result.metrics.coverage.samples == 1080
+        assert f"the bag holds 2 cycles (runs 1, 2); this report covers cycle {number} (--cycle N for another)" \
+            in result.notes
+    assert first.metrics.base["axis_tracking_error"] == single.base["axis_tracking_error"]
+    one, two = (extract_run(bag, cycle=c) for c in (1, 2))
+    np.testing.assert_allclose(two.actual, one.actual + 0.01, rtol=0, atol=1e-9)   # cycle 2 measured 0.01 mm on
+    np.testing.assert_array_equal(two.axis_reference, one.axis_reference)
+    assert last.metrics.base["axis_tracking_error"] != first.metrics.base["axis_tracking_error"]
+    with pytest.raises(InputError, match=r"the bag holds cycles \[1, 2\], not cycle 3"):
+        bag_report(ReportOptions(bag=bag, output=tmp_path / "none", plots=False, cycle=3))
+
+
 def test_truncated_bag_reports_the_recovered_fraction(xy_run, xy_bag, tmp_path):
     bag = tmp_path / "killed"
     shutil.copytree(xy_bag, bag)

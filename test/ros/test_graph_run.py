@@ -157,6 +157,14 @@ def test_a_second_cycle_start_in_the_same_graph_repeats_the_run_exactly(tmp_path
     for name, value in first.items():
         assert np.array_equal(value, second[name]), name
     _compare(second, _offline(document, params_file))
+    # the report tells the two cycles apart by their run states (their samples share stamps)
+    from nurbs_cnc.analysis.report import ReportOptions, bag_report
+
+    reports = [bag_report(ReportOptions(bag=bag, output=tmp_path / f"report-{c}", plots=False, cycle=c)) for c in (1, 2)]
+    for c, report in enumerate(reports, 1):
+        assert report.status == "complete" and report.metrics.coverage.samples == first["steps"], report.summary()
+        assert f"this report covers cycle {c}" in " ".join(report.notes)
+    assert reports[0].metrics.base == reports[1].metrics.base
 
 
 def test_fan_graph_composed_and_separate_record_identical_data(tmp_path):

@@ -31,8 +31,23 @@ def add_graph_arguments(parser) -> None:
                         help="after the run, write its report (metrics, plots, summary.md) here; needs --bag")
     parser.add_argument("--realtime", action="store_true", help="pace the plant to the wall clock")
     parser.add_argument("--single-process", action="store_true", help="all nodes in one process")
+    parser.add_argument("--cycles", type=_cycles, default=1, metavar="N",
+                        help="cycle-start the program N times in the same graph, each after the last is done "
+                             "(default 1)")
     parser.add_argument("--log-dir", default=None, help="node logs (default: a temporary directory)")
     parser.add_argument("--json", action="store_true", help="print the outcome as JSON")
+
+
+def _cycles(text: str) -> int:
+    import argparse
+
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
+    return value
 
 
 def parameters(args) -> dict:
@@ -62,7 +77,8 @@ def handler(args) -> int:
     check_outputs(args)
     outcome = run_graph(RunRequest(machine=args.machine, program=args.program, params_file=args.params_file,
                                    parameters=parameters(args), bag=args.bag, realtime=args.realtime,
-                                   single_process=args.single_process, log_dir=args.log_dir))
+                                   single_process=args.single_process, log_dir=args.log_dir,
+                                   cycles=args.cycles))
     code = report(outcome, args.json)
     write_run_report(outcome, args)
     return code
