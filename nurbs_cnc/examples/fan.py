@@ -149,7 +149,7 @@ def end_condition():
     q = positions()
     chords = np.diff(q, axis=0)
     t = chords[-1] / np.linalg.norm(chords[-1])
-    return DerivativeConstraint(index=q.shape[0] - 1, order=1, value=tuple(np.linalg.norm(chords, axis=1).sum() * t))
+    return DerivativeConstraint(index=-1, order=1, value=tuple(np.linalg.norm(chords, axis=1).sum() * t))
 
 
 def fit_options():

@@ -64,6 +64,9 @@ def test_apt_and_gcode_inputs(tmp_path):
     ("1 2 3 0 0 1\n4 5 6 0 0 0\n", [], "tool axis \\[0.0, 0.0, 0.0\\] is zero"),
     ("1 2 3\n4 5 6\n7 8 9\n1 1 1\n", ["--tol-position", "0"], "option: tol_position = 0.0 must be > 0"),
     ("1 2 3\n4 5 6\n7 8 9\n1 1 1\n", ["--tol-orientation", "-1"], "option: tol_orientation = -1.0 must be > 0"),
+    ("1 2 3\n4 5 6\n7 8 9\n1 1 1\n", ["--constraint", "tangent:2"], "option: constraint 'tangent:2': expected point"),
+    ("1 2 3\n4 5 6\n7 8 9\n1 1 1\n2 0 0\n", ["--constraint", "point:9"],
+     r"constraint index 9 must be a point index in \[0, 4\]"),
 ])
 def test_bad_input_is_one_line_exit_2_and_no_file(tmp_path, capsys, content, extra, message):
     src = tmp_path / "bad.csv"
@@ -96,3 +99,26 @@ def test_cap_fails_without_output_unless_keep_best(tmp_path, toolpath1_csv, caps
     assert main(args + ["--keep-best", "--quiet"]) == 1
     doc = ToolpathDocument.from_file(out)
     assert doc.fit_report["status"] == "max_control_points" and doc.fit_report["control_points"] <= 18
+
+
+def test_constraints_and_end_tangent_hold_in_the_written_toolpath(tmp_path):
+    t = np.linspace(0.0, 1.0, 60)
+    q = np.column_stack([100 * t, 10 * np.sin(4 * t), 0 * t])
+    src = tmp_path / "wave.csv"
+    src.write_text("\n".join(" ".join(f"{v:.9f}" for v in row) for row in q) + "\n")
+    out = tmp_path / "wave.json"
+    assert main(["fit", str(src), "-o", str(out), "--tol-chord", "none", "--quiet", "--end-tangent",
+                 "--constraint", "point:-30", "--constraint", f"tangent:10:1,{0.4 * np.cos(4 * t[10]):.6f},0"]) == 0
+    document = ToolpathDocument.from_file(out)
+    curve = document.spline().tool_tip
+    from scipy.optimize import minimize_scalar
+
+    grid = np.linspace(0.0, 1.0, 20001)
+    best = grid[np.argmin(np.linalg.norm(curve(grid) - q[-30], axis=1))]
+    near = minimize_scalar(lambda x: np.linalg.norm(curve(np.array([x]))[0] - q[-30]),
+                           bounds=(best - 1e-4, best + 1e-4), method="bounded", options={"xatol": 1e-14})
+    assert near.fun < 1e-5              # through data point 29 (= -30); the tolerance loop allows 0.02 mm
+    chords = np.linalg.norm(np.diff(q, axis=0), axis=1)
+    ub = np.r_[0.0, np.cumsum(chords)] / chords.sum()
+    expected = [np.polyval(np.polyder(np.polyfit(ub[-7:], q[-7:, i], 3)), 1.0) for i in range(3)]
+    np.testing.assert_allclose(curve(np.array([1.0]), 1)[0], expected, rtol=1e-9, atol=1e-9)

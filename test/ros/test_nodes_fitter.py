@@ -43,7 +43,9 @@ def call(client, request):
     return future.result()
 
 results = []
-for program in sys.argv[1:]:
+programs = sys.argv[1:]
+inband = programs[:1] != ["--no-inband"]
+for program in programs if inband else programs[1:]:
     value = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=program)
     call(set_params, SetParameters.Request(parameters=[Parameter(name="program", value=value)]))
     before = latest.get("text")
@@ -56,6 +58,11 @@ for program in sys.argv[1:]:
         text = latest.get("text")
     results.append({"program": program, "success": response.success, "message": response.message,
                     "toolpath": text})
+if not inband:
+    print(json.dumps(results))
+    node.destroy_node()
+    rclpy.shutdown()
+    sys.exit(0)
 # in-band CL data: a half circle as nav_msgs/Path (orientation z-axis = tool axis = +z)
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
@@ -104,3 +111,40 @@ def test_fit_service_from_another_process(tmp_path):
     assert ToolpathDocument.from_json(again["toolpath"]).source["id"] == "test-fan"
     circle = ToolpathDocument.from_json(inband["toolpath"])           # fitted from cl_path on receipt
     assert circle.source["id"] == "cl_path" and abs(circle.length - 30 * 3.141592653589793) < 0.05
+
+
+def _fit_with(tmp_path, name, program, *params):
+    env = environment.child_environment()
+    with ProcessGroup(tmp_path / f"logs-{name}", env) as group:
+        group.start_module("fitter", "nurbs_cnc.ros.nodes.fitter",
+                           ["-r", "__ns:=/cnc", "-p", "eps_mse:=1e-10"] + [a for p in params for a in ("-p", p)])
+        out = subprocess.run([sys.executable, "-c", CLIENT, "--no-inband", str(program), str(program)], env=env,
+                             capture_output=True, text=True, timeout=180)
+        assert out.returncode == 0, out.stderr[-2000:]
+        assert group.processes[0].running()
+    return json.loads(out.stdout.strip().splitlines()[-1])[:2]
+
+
+def test_fit_constraints_from_parameters(tmp_path):
+    """``constraints`` and ``end_tangent`` reach the fit: a bad spec answers success=false with
+    the spec and the accepted forms (twice: the node keeps serving); end_tangent holds C'(u_m)."""
+    import numpy as np
+
+    from nurbs_cnc.examples import fan
+
+    csv = tmp_path / "fan.csv"
+    csv.write_text(fan.build())
+    for response in _fit_with(tmp_path, "bad", csv, "constraints:=bogus:1"):
+        assert not response["success"]
+        assert "constraint 'bogus:1': expected point:K[:x,y,z], tangent:K:dx,dy,dz" in response["message"]
+    good, _ = _fit_with(tmp_path, "good", csv, "degree:=5", "alpha:=1e-13", "tol_chord:=0.0", "end_tangent:=true",
+                        "constraints:=tangent:44:0,1,0")
+    assert good["success"], good["message"]
+    curve = ToolpathDocument.from_json(good["toolpath"]).spline().tool_tip
+    q = fan.positions()
+    chords = np.linalg.norm(np.diff(q, axis=0), axis=1)
+    u = np.r_[0.0, np.cumsum(chords)] / chords.sum()
+    expected = [np.polyval(np.polyder(np.polyfit(u[-7:], q[-7:, i], 3)), 1.0) for i in range(3)]
+    np.testing.assert_allclose(curve(np.array([1.0]), 1)[0], expected, rtol=1e-9, atol=1e-6)
+    tangent = curve(np.array([u[44]]), 1)[0]
+    assert abs(tangent[0]) < 1e-9 * np.linalg.norm(tangent)                 # tangent:44:0,1,0 (the pivot)

@@ -58,6 +58,12 @@ def register(subparsers) -> None:
                      help="derivatives fixed at the start (and the seam): Eq. 3.20-3.21")
     fit.add_argument("--duplicates", choices=("reject", "drop"), default="reject",
                      help="a point repeating its predecessor: reject the file or drop the point")
+    fit.add_argument("--constraint", action="append", default=[], metavar="SPEC",
+                     help="an extra equality constraint (repeatable; Eq. 3.42-3.43): point:K[:x,y,z], "
+                          "tangent:K:dx,dy,dz or derivative:K:R:x,y,z at data point K (negative: from the end)")
+    fit.add_argument("--end-tangent", action="store_true",
+                     help="open paths: fix C'(u_m) too, estimated from the last points as the start's "
+                          "derivatives are (Eq. 3.20-3.21)")
     out = parser.add_argument_group("output")
     out.add_argument("--arc-eps", type=float, default=1e-12, help="tolerance of the arc-length table (Eq. 3.59)")
     out.add_argument("--fcp-eps", type=_tolerance, default=1e-12, metavar="EPS",
@@ -100,6 +106,7 @@ def run(args) -> int:
     from nurbs_cnc.core.errors import ConvergenceError, InputError
     from nurbs_cnc.core.fitting import FitOptions, fit_toolpath
     from nurbs_cnc.io.cl_files import read_cl
+    from nurbs_cnc.io.constraint_spec import parse_constraints
 
     cl = read_cl(args.cl_file, args.format, units=args.units, machine=args.machine)
     closed = {"auto": None, "yes": True, "no": False}[args.closed]
@@ -109,7 +116,8 @@ def run(args) -> int:
             tol_orientation=args.tol_orientation, gamma=args.gamma, beta=args.beta, alpha=args.alpha,
             max_control_points=args.max_control_points, initial_control_points=args.initial_control_points,
             insertions_per_iteration=args.insertions_per_iteration, tool_axis_length=args.tool_axis_length,
-            closed=closed, start_continuity=args.start_continuity, duplicates=args.duplicates)
+            closed=closed, start_continuity=args.start_continuity, duplicates=args.duplicates,
+            constraints=parse_constraints(args.constraint), end_tangent=args.end_tangent)
     except InputError as error:
         raise InputError(f"option: {error}") from None
 

@@ -24,8 +24,9 @@ from nurbs_cnc.core.fitting.constraints import (DerivativeConstraint, PositionCo
                                                 validate_constraints)
 from nurbs_cnc.core.fitting.knot_vector import initial_control_point_count
 from nurbs_cnc.core.fitting.lower_spline import ObjectiveWeights
-from nurbs_cnc.core.fitting.parameters import chord_lengths
+from nurbs_cnc.core.fitting.parameters import chord_length_parameters, chord_lengths
 from nurbs_cnc.core.fitting.result import FitResult, IterationRecord
+from nurbs_cnc.core.fitting.start_constraints import estimate_end_derivatives
 from nurbs_cnc.core.fitting.tolerance_loop import FitProblem, run_tolerance_loop
 
 __all__ = ["FitOptions", "fit_toolpath", "prepare_problem"]
@@ -66,7 +67,12 @@ class FitOptions:
         else up to 10 % of the current count.
     constraints : tuple
         PositionConstraint / DerivativeConstraint / TangentConstraint at data-point indices of the
-        input (before any dropping).
+        input (before any dropping; a negative index counts from the end).
+    end_tangent : bool
+        Open paths: also fix C'(u_m), estimated from the last ``derivative_window`` points as
+        the start's derivatives are (Eq. 3.20-3.21), beside the fixed end point. Over many passes
+        of parameter correction a free last span's parameter speed can sink (to 0.2 of the
+        chord-length speed on the fan example), and every interpolator's error then gathers there.
     derivative_window : int
         Points used to estimate the start derivatives (>= 4).
     """
@@ -88,6 +94,7 @@ class FitOptions:
     duplicate_tol: float = 1e-9
     insertions_per_iteration: int | None = None
     constraints: tuple = ()
+    end_tangent: bool = False
     derivative_window: int = 7
 
     def __post_init__(self):
@@ -113,6 +120,8 @@ class FitOptions:
         _integer(self.derivative_window, "derivative_window", 4)
         if self.duplicates not in ("reject", "drop"):
             raise InputError(f"duplicates = {self.duplicates!r} must be 'reject' or 'drop'")
+        if not isinstance(self.end_tangent, (bool, np.bool_)):
+            raise InputError(f"end_tangent = {self.end_tangent!r} must be True or False")
         if self.closed not in (None, True, False):
             raise InputError(f"closed = {self.closed!r} must be True, False or None (auto)")
         for c in self.constraints:
@@ -250,11 +259,22 @@ def prepare_problem(cl, options: FitOptions) -> FitProblem:
     constraints = []
     for c in options.constraints:
         if not (isinstance(c.index, (int, np.integer)) and not isinstance(c.index, bool)
-                and 0 <= c.index < keep.size):
-            raise InputError(f"constraint index {c.index!r} must be a point index in [0, {keep.size - 1}]")
-        if not keep[c.index]:
-            raise InputError(f"constraint at point {c.index}: the point was dropped as a duplicate")
-        constraints.append(replace(c, index=int(index_map[c.index])))
+                and -keep.size <= c.index < keep.size):
+            raise InputError(f"constraint index {c.index!r} must be a point index in [0, {keep.size - 1}] "
+                             f"(or counted from the end, [-{keep.size}, -1])")
+        index = int(c.index) % keep.size
+        if not keep[index]:
+            raise InputError(f"constraint at point {index}: the point was dropped as a duplicate")
+        constraints.append(replace(c, index=int(index_map[index])))
+    if options.end_tangent:
+        if closed:
+            raise InputError("end_tangent is for open paths: a closed path's seam already carries the start's "
+                             f"C^{start_order} conditions")
+        # The start's estimate (Eq. 3.20-3.21) run backwards from the end: the reversed data's
+        # derivative in u_m - u is -C'(u_m).
+        u_bar = chord_length_parameters(q)
+        d1, _ = estimate_end_derivatives(u_bar[-1] - u_bar[::-1], q[::-1], window=options.derivative_window)
+        constraints.append(DerivativeConstraint(index=n_points - 1, order=1, value=tuple(-d1)))
     constraints = validate_constraints(constraints, n_points, q.shape[1], start_order=start_order,
                                        end_order=end_order)
     # The constraints need free control points: d (n + 1 - n_fixed) unknowns must exceed their rows.

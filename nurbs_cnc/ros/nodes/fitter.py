@@ -12,7 +12,8 @@ the node keeps serving.
 Parameters: program (string), eps_mse (FCP tolerance, Eq. 4.17), path_samples (int),
 machine (kinematics for G-code A/C words), and the fit settings degree, tol_position,
 tol_chord, tol_orientation, max_control_points, initial_control_points, tool_axis_length
-(0 = unchecked / automatic) and the objective weights gamma, beta, alpha (Eq. 3.66).
+(0 = unchecked / automatic), the objective weights gamma, beta, alpha (Eq. 3.66), constraints
+(';'-separated specs, nurbs_cnc.io.constraint_spec) and end_tangent.
 """
 from __future__ import annotations
 
@@ -46,6 +47,10 @@ PARAMS = (
     Param("gamma", 1.0, "weight of the point error (Eq. 3.66)", 1e-12, 1e12),
     Param("beta", 1.0e3, "weight of the chord error (Eq. 3.66)", 0.0, 1e12),
     Param("alpha", 1.0e-8, "weight of the jerk objective (Eq. 3.66)", 0.0, 1e12),
+    Param("constraints", "", "extra equality constraints, ';'-separated: point:K[:x,y,z], tangent:K:dx,dy,dz, "
+          "derivative:K:R:x,y,z at data point K (negative: from the end)"),
+    Param("end_tangent", False, "open paths: fix C'(u_m) too, estimated from the last points like the start's "
+          "derivatives (Eq. 3.20-3.21)"),
     common.MACHINE,
     common.EXECUTOR,
 )
@@ -77,6 +82,7 @@ class Fitter(Node):
     # -- fitting ------------------------------------------------------------------------------
     def _options(self):
         from nurbs_cnc.core.fitting import FitOptions
+        from nurbs_cnc.io.constraint_spec import parse_constraints
 
         get = lambda name: self.get_parameter(name).value  # noqa: E731
         return FitOptions(degree=get("degree"), tol_position=get("tol_position") or None,
@@ -84,7 +90,8 @@ class Fitter(Node):
                           max_control_points=get("max_control_points") or None,
                           initial_control_points=get("initial_control_points") or None,
                           tool_axis_length=get("tool_axis_length"), gamma=get("gamma"), beta=get("beta"),
-                          alpha=get("alpha"))
+                          alpha=get("alpha"), constraints=parse_constraints(get("constraints")),
+                          end_tangent=get("end_tangent"))
 
     def _fit_program(self, program: str):
         from nurbs_cnc.pipeline.inputs import load_toolpath
