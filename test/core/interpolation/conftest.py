@@ -41,6 +41,21 @@ def build_fan(n_ctrl: int = 55, degree: int = 5, a: float = 62.5, n_points: int 
     return NurbsCurve(make_lsq_spline(t, Q, U, k=degree).c, U, degree)
 
 
+def build_sharpened_rose(c: float, n_ctrl: int = 55, degree: int = 5, n_points: int = 400) -> NurbsCurve:
+    """The rose with its blade tips sharpened: r = cos(2 theta) (1 + c cos(4 theta)), scaled to a
+    125 mm box, points at equal polar angle parameterized uniformly as in :func:`build_fan`. c = 0.1:
+    590 mm, tip curvature 0.10 1/mm, parametric speed 0.67-1.14 of the length (natural interpolation
+    33.5 % max / 13.6 % mean, the thesis' 35 / 10 %)."""
+    t = np.linspace(0.0, 1.0, n_points)
+    theta = np.pi / 4 + 2 * np.pi * t
+    r = np.cos(2 * theta) * (1 + c * np.cos(4 * theta))
+    Q = np.column_stack([r * np.cos(theta), r * np.sin(theta)])
+    Q = Q * (125.0 / np.ptp(Q, axis=0).max())
+    Q = Q - Q.min(axis=0)
+    U = _uniform_knots(n_ctrl, degree)
+    return NurbsCurve(make_lsq_spline(t, Q, U, k=degree).c, U, degree)
+
+
 def build_spiral(n_ctrl: int = 21, degree: int = 5) -> NurbsCurve:
     t = np.linspace(0.0, 1.0, 100)
     u = 4 * np.pi * t
@@ -96,3 +111,13 @@ def line_curve():
         return curve
 
     return make
+
+
+@pytest.fixture(scope="session")
+def sharpened_rose():
+    """``sharpened_rose(c)`` -> (curve, arc-length table at 1e-12); see :func:`build_sharpened_rose`."""
+    def build(c: float):
+        curve = build_sharpened_rose(c)
+        return curve, arc_length(curve, 1e-12)
+
+    return build

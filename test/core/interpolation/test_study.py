@@ -4,7 +4,7 @@ Set-up of Table 4.1: constant 50 mm/s, A = 4905 mm/s^2, J = 5e4 mm/s^3, Ts = 1 m
 rest-to-rest profile (the feed engineer's planner), eps_S = 1e-12; Eq. 4.93-4.94 against the
 commanded feed, as the thesis measures.
 
-Two fans:
+Three fans:
 
 * the fitter's fan (``nurbs_cnc.examples.fan_toolpath``, the project's stand-in for the thesis' 89
   points: quintic, 55 control points, turns of 0.3 1/mm). Eq. 4.93's own error on it (the exact
@@ -23,10 +23,26 @@ Two fans:
   (the interpolator lands the last sample on u_m: taylor2 jumps by 0.33 % there; the thesis' runs
   do not close it).
 * the fan-like rose of conftest.py has gentle turns (0.08 1/mm) and a smooth parameterization;
-  there every ordering of Table 4.1 holds, but taylor1 > fcp(1e-8) (see the report in the output).
+  there every ordering of Table 4.1 holds but taylor1 > fcp(1e-8) (fcp(1e-8) is 20x worse).
+* the rose with sharpened tips (conftest.build_sharpened_rose, c = 0.08 and 0.1: 590 mm, tips of
+  0.10 1/mm, natural 33.5 / 13.6 % like the thesis' 35 / 10 %): every ordering of Table 4.1 holds,
+  taylor1 > fcp(1e-8) in mean by 1.5x / 1.4x (thesis 1.9x; in max the thesis' own column has
+  taylor1 < fcp(1e-8), 0.24 < 0.358, and so does this rose), fcp(1e-8) = fcp(1e-10) (thesis
+  0.0253 / 0.0120 %), fcp(1e-12) mean 0.00083 % at c = 0.1 (thesis 0.00081 %), max below 0.01 %.
 
-Orderings asserted on both: natural >> taylor1; taylor2 << taylor1; fcp(1e-8) >= fcp(1e-10) >>
-fcp(1e-12); taylor-knots ~ taylor2; fcp(1e-12) ~ taylor2 (means within a factor 5) on the rose.
+Why taylor1 > fcp(1e-8) holds on one path and not another: halving a segment cuts its MSE by two
+to three decades, so the MSE the bisection of Eq. 4.17 stops at falls anywhere below eps_MSE and
+fcp(eps) moves in steps. On the plain rose the 8-segment fit reaches MSE = 0.28 eps at 1e-8 and
+stops (mean 0.45 %); below eps = 2.8e-9 it takes 16 segments and the mean drops 29x to 0.016 %,
+under taylor1's 0.023 %. Sharpening the tips by c >= 0.06 pushes the 8-segment MSE above 1e-8, so
+1e-8 already gets the 16 segments; taylor1 > fcp(1e-8) then holds for c from 0.08 to 0.12 (at 0.06
+the means tie, 0.019 %), and from c = 0.14 the 16 segments are coarse for the sharper tips and the
+order flips back (scanned at c = 0 to 0.3). The thesis' fcp(1e-8) ~ fcp(1e-10) rows show the
+same step.
+
+Orderings asserted on all three: natural >> taylor1; taylor2 << taylor1; fcp(1e-8) >= fcp(1e-10) >>
+fcp(1e-12); taylor-knots ~ taylor2; besides, fcp(1e-12) ~ taylor2 on the roses, and the whole of
+Table 4.1's ordering with fcp(1e-12) below 0.01 % on the sharpened one.
 """
 from __future__ import annotations
 
@@ -129,6 +145,25 @@ def test_table_4_1_on_a_gentle_fan(gentle_fan_study):
     assert 0.2 <= rows["fcp(1e-12)"]["mean"] / rows["taylor2"]["mean"] <= 5.0  # fcp(1e-12) ~ taylor2
     assert rows["fcp(1e-12)"]["max"] < 0.01                                     # Table 4.1: 0.0048 %
     assert rows["natural"]["max"] >= 10 * rows["taylor1"]["max"]
+    assert 25.0 <= rows["natural"]["max"] <= 50.0                               # Table 4.1: 35 %
+
+
+@pytest.mark.parametrize("c", [0.08, 0.1])
+def test_table_4_1_ordering_on_a_rose_with_sharpened_tips(c, sharpened_rose, displacement):
+    curve, table = sharpened_rose(c)
+    rows = _study(curve, table, displacement(table.length, FAN["feed"], FAN["A"], FAN["J"], FAN["Ts"]), FAN["feed"])
+    _report(f"rose with sharpened tips (c = {c}), {table.length:.1f} mm:", rows)
+    mean = {k: v["mean"] for k, v in rows.items()}
+    peak = {k: v["path_max"] for k, v in rows.items()}
+    _assert_common_ordering(rows)
+    assert rows["natural"]["max"] >= 10 * rows["taylor1"]["max"]                # natural >> taylor1
+    assert mean["taylor1"] > mean["fcp(1e-08)"]                                 # Table 4.1's mean column
+    assert mean["fcp(1e-08)"] >= mean["fcp(1e-10)"] >= 5 * mean["fcp(1e-12)"]  # >= then >>
+    assert rows["fcp(1e-12)"]["max"] < 0.01                                     # Table 4.1: 0.0048 %
+    # fcp(1e-12) ~ taylor2: both well below every other row (their means are 11-28x apart; thesis 5x)
+    fine = max(mean["fcp(1e-12)"], mean["taylor2"])
+    assert all(fine * 5 <= mean[k] for k in ("natural", "taylor1", "fcp(1e-08)", "fcp(1e-10)"))
+    assert max(peak["fcp(1e-12)"], peak["taylor2"]) * 5 <= min(peak["taylor1"], peak["fcp(1e-10)"])
     assert 25.0 <= rows["natural"]["max"] <= 50.0                               # Table 4.1: 35 %
 
 
