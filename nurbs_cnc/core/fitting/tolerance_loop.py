@@ -329,7 +329,7 @@ def run_tolerance_loop(problem: FitProblem, progress: Callable[[IterationRecord]
             if room <= 0:
                 status = FitStatus.MAX_CONTROL_POINTS
                 message = (f"tolerances not met at the cap of {problem.max_control_points} control points; "
-                           f"best fit: {_summary(problem, best)}")
+                           f"best fit: {_summary(problem, best)}{_weight_hint(problem, best)}")
             else:
                 status = FitStatus.STALLED
                 message = (f"no node can be inserted near the violating points with {n_control} control points "
@@ -355,6 +355,16 @@ def run_tolerance_loop(problem: FitProblem, progress: Callable[[IterationRecord]
     if status is FitStatus.CONVERGED and progress is not None:
         progress(history[-1])
     return _result(problem, final, status, message, history, start)
+
+
+def _weight_hint(problem: FitProblem, p: _Pass) -> str:
+    """Why a fit with about as many control points as points still misses: the weights."""
+    w = problem.weights
+    if p.lower.n_control_points < 0.75 * problem.q.shape[0] or not (w.alpha > 0 or w.beta > 0):
+        return ""
+    return (f" (with {p.lower.n_control_points} control points for {problem.q.shape[0]} points the error likely comes "
+            f"from the weights, beta = {w.beta:g} and alpha = {w.alpha:g}: the jerk objective of a turn grows "
+            f"with the path length^5 over its radius^3, so a long path or tight turns want a far smaller alpha)")
 
 
 def _summary(problem: FitProblem, p: _Pass) -> str:

@@ -85,7 +85,7 @@ def test_cap_returns_the_best_fit_with_its_errors():
     assert result.status is FitStatus.MAX_CONTROL_POINTS and not result.ok
     r = result.report
     assert r.control_points <= 20 and "cap of 20 control points" in r.message
-    assert "max point error" in r.message
+    assert "max point error" in r.message and "the error likely comes from the weights" not in r.message
     best = min(r.history, key=lambda h: h.max_error)
     assert r.max_error == pytest.approx(best.max_error)
     with pytest.raises(ConvergenceError) as info:
@@ -113,3 +113,15 @@ def test_planar_points_fit_in_two_dimensions():
     t = np.linspace(0, np.pi, 50)
     result = fit_toolpath(np.column_stack([30 * np.cos(t), 30 * np.sin(t)]), tol_chord=None)
     assert result.ok and result.tool_tip.dimension == 2
+
+
+def test_a_cap_reached_near_interpolation_names_the_weights():
+    """The fan's 3 mm turns under the thesis' alpha = 1e-8: even 86 control points for 89 points
+    miss by ~2 mm, and the message points at alpha (the example fits at 1e-13)."""
+    from nurbs_cnc.examples import fan
+
+    result = fit_toolpath(fan.cl_data(), degree=5, tol_chord=None, alpha=1e-8)
+    assert result.status is FitStatus.MAX_CONTROL_POINTS
+    assert result.report.max_error > 1.0 and result.report.control_points >= 0.75 * 89
+    assert ("points the error likely comes from the weights, beta = 1000 and alpha = 1e-08" in result.report.message
+            and "want a far smaller alpha" in result.report.message)
