@@ -28,7 +28,7 @@ test: setup
 	$(BIN)/python -m pytest $(PYTEST_ARGS)
 
 bench: setup
-	for b in test/benchmarks/bench_*.py; do echo "== $$b"; $(BIN)/python $$b; done
+	for b in test/benchmarks/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
 
 # Re-resolve the newest compatible versions and rewrite the exact pins.
 lock:
