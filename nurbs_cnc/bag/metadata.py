@@ -8,7 +8,6 @@ without the root key, is the ``serialized_metadata`` of the MCAP metadata record
 """
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping
@@ -17,6 +16,7 @@ import yaml
 
 from nurbs_cnc.bag.qos import QosProfile, profiles_from_list
 from nurbs_cnc.core.errors import InputError
+from nurbs_cnc.io.json_files import write_text_atomic
 
 FILE_NAME = "metadata.yaml"
 ROOT_KEY = "rosbag2_bagfile_information"
@@ -194,11 +194,7 @@ def read_metadata(bag_dir: Path | str) -> BagMetadata:
 
 def write_metadata(bag_dir: Path | str, metadata: BagMetadata) -> Path:
     """Write ``metadata.yaml`` atomically (a reader never sees half a file)."""
-    path = Path(bag_dir) / FILE_NAME
-    temporary = path.with_name(f".{FILE_NAME}.tmp")
-    temporary.write_text(metadata.to_yaml(), encoding="utf-8")
-    os.replace(temporary, path)
-    return path
+    return write_text_atomic(Path(bag_dir) / FILE_NAME, metadata.to_yaml())
 
 
 class _IndentedDumper(yaml.SafeDumper):

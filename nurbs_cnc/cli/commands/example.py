@@ -37,7 +37,9 @@ def run(args) -> int:
     if isinstance(case, str):
         text = case
         if args.output:
-            _write_text(args.output, text)
+            from nurbs_cnc.io.json_files import write_text_atomic
+
+            write_text_atomic(args.output, text)
     else:
         if args.output:
             case.to_file(args.output)
@@ -47,24 +49,3 @@ def run(args) -> int:
     else:
         sys.stdout.write(text if text.endswith("\n") else text + "\n")
     return 0
-
-
-def _write_text(path: str, text: str) -> None:
-    import os
-    import tempfile
-    from pathlib import Path
-
-    from nurbs_cnc.core.errors import InputError
-
-    target = Path(path)
-    directory = target.parent if str(target.parent) else Path(".")
-    if not directory.is_dir():
-        raise InputError(f"cannot write {path!r}: directory {str(directory)!r} does not exist")
-    fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{target.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
