@@ -14,6 +14,7 @@ from typing import Any, Mapping
 
 import yaml
 
+from nurbs_cnc.core.checks import positive_number
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.resources import config_path
 
@@ -75,16 +76,6 @@ def available_machines() -> list[str]:
     return sorted(p.stem for p in config_path("machines").glob("*.yaml"))
 
 
-def _positive(value, where: str) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{where} must be a number, got {value!r}") from None
-    if not math.isfinite(number) or number <= 0.0:
-        raise InputError(f"{where} must be finite and > 0, got {value!r}")
-    return number
-
-
 def _axis(name: str, raw: Mapping[str, Any], where: str) -> AxisSpec:
     unit = raw.get("unit")
     if unit not in ("mm", "rad"):
@@ -98,9 +89,9 @@ def _axis(name: str, raw: Mapping[str, Any], where: str) -> AxisSpec:
         name=name,
         unit=unit,
         stroke=stroke,
-        velocity=_positive(raw.get("velocity"), f"{where}.velocity"),
-        acceleration=_positive(raw.get("acceleration"), f"{where}.acceleration"),
-        jerk=_positive(raw.get("jerk"), f"{where}.jerk"),
+        velocity=positive_number(raw.get("velocity"), f"{where}.velocity"),
+        acceleration=positive_number(raw.get("acceleration"), f"{where}.acceleration"),
+        jerk=positive_number(raw.get("jerk"), f"{where}.jerk"),
     )
 
 
@@ -125,7 +116,7 @@ def machine_from_mapping(raw: Mapping[str, Any], source: str = "<mapping>") -> M
     return Machine(
         name=str(raw.get("name") or Path(source).stem),
         kinematics=kinematics,
-        sample_time=_positive(raw.get("sample_time_s", 0.001), f"{source}: sample_time_s"),
+        sample_time=positive_number(raw.get("sample_time_s", 0.001), f"{source}: sample_time_s"),
         axes=axes,
         offsets=offsets,
         plant=dict(raw.get("plant") or {}),

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
+from nurbs_cnc.core.checks import positive_number
 from nurbs_cnc.core.control.analysis import (LoopAnalysis, bandwidth, check_stability, closed_loop_tf,
                                              frequency_response, loop_tf)
 from nurbs_cnc.core.control.lead_lag import LeadLag
@@ -32,16 +33,6 @@ ALPHA_MAX = 1.0e3
 # The lead is sized for this much more than the requested margin, so that the margin read back
 # at a numerically located crossover (python-control, analysis.py) never falls below the request.
 PM_GUARD_DEG = 1.0e-4
-
-
-def _positive(value, name: str) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a number, got {value!r}") from None
-    if not (math.isfinite(number) and number > 0.0):
-        raise InputError(f"{name} must be finite and > 0, got {value!r}")
-    return number
 
 
 def _one_target(primary, bandwidth_hz, what: str, name: str) -> None:
@@ -141,7 +132,7 @@ def design_loop_shaping(dynamics: DriveDynamics, sample_time: float, *, crossove
     lead (then only K_c is sized and the margin is whatever results); ``ki_ratio`` = K_i/w_c.
     """
     _one_target(crossover, bandwidth_hz, "loop_shaping", "crossover")
-    ts = _positive(sample_time, "sample time [s]")
+    ts = positive_number(sample_time, "sample time [s]")
     pm = float(phase_margin_deg)
     if not 0.0 < pm < 90.0:
         raise InputError(f"loop_shaping: phase margin must be in (0, 90) deg, got {phase_margin_deg!r}")
@@ -149,17 +140,17 @@ def design_loop_shaping(dynamics: DriveDynamics, sample_time: float, *, crossove
     if not (math.isfinite(ki_ratio) and ki_ratio >= 0.0):
         raise InputError(f"loop_shaping: ki_ratio must be finite and >= 0, got {ki_ratio!r}")
     if alpha is not None:
-        alpha = _positive(alpha, "loop_shaping: alpha")
+        alpha = positive_number(alpha, "loop_shaping: alpha")
 
     def build(wc):
         kc, a, ki = _loop_shaping_at(dynamics, ts, wc, pm, ki_ratio, alpha, discretization)
         return LoopShaping(kc, a, wc, ki, ts, discretization=discretization)
 
     if crossover is not None:
-        wc = _positive(crossover, "loop_shaping: crossover [rad/s]")
+        wc = positive_number(crossover, "loop_shaping: crossover [rad/s]")
     else:
         wc = _solve_for_bandwidth(lambda w: build(w), dynamics, ts,
-                                  2.0 * math.pi * _positive(bandwidth_hz, "loop_shaping: bandwidth_hz"),
+                                  2.0 * math.pi * positive_number(bandwidth_hz, "loop_shaping: bandwidth_hz"),
                                   "loop_shaping crossover")
     ctrl = build(wc)
     result = check_stability(dynamics, ts, ctrl)
@@ -187,7 +178,7 @@ def design_pole_placement(dynamics: DriveDynamics, sample_time: float, *, natura
                           observer_frequency: float | None = None) -> PolePlacementDesign:
     """RST pole placement (Eq. 5.19-5.32) for w_n [rad/s] and zeta, or zeta and ``bandwidth_hz``."""
     _one_target(natural_frequency, bandwidth_hz, "pole_placement", "natural_frequency")
-    ts = _positive(sample_time, "sample time [s]")
+    ts = positive_number(sample_time, "sample time [s]")
 
     def build(wn):
         rst = design_rst(dynamics, ts, wn, damping, cancel_zeros=cancel_zeros,
@@ -195,10 +186,10 @@ def design_pole_placement(dynamics: DriveDynamics, sample_time: float, *, natura
         return PolePlacement(rst.r, rst.s, rst.t, ts), rst
 
     if natural_frequency is not None:
-        wn = _positive(natural_frequency, "pole_placement: natural frequency [rad/s]")
+        wn = positive_number(natural_frequency, "pole_placement: natural frequency [rad/s]")
     else:
         wn = _solve_for_bandwidth(lambda w: build(w)[0], dynamics, ts,
-                                  2.0 * math.pi * _positive(bandwidth_hz, "pole_placement: bandwidth_hz"),
+                                  2.0 * math.pi * positive_number(bandwidth_hz, "pole_placement: bandwidth_hz"),
                                   "pole_placement natural frequency")
     ctrl, rst = build(wn)
     return PolePlacementDesign(rst, ts, check_stability(dynamics, ts, ctrl))
@@ -242,7 +233,7 @@ def drive_gain_from_loop_shaping(inertia: float, damping: float, kc: float, alph
 
     The loop is linear in 1/(K_a K_t K_e) with the shape J/B fixed, so one evaluation suffices.
     """
-    shape = DriveDynamics(_positive(inertia, "J [kg m^2]"), float(damping))
+    shape = DriveDynamics(positive_number(inertia, "J [kg m^2]"), float(damping))
     ctrl = LoopShaping(kc, alpha, crossover, ki, sample_time, discretization=discretization)
     ln, ld = loop_tf(shape, sample_time, ctrl)
     return float(1.0 / abs(frequency_response(ln, ld, crossover, sample_time)))

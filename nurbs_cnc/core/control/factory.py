@@ -36,10 +36,10 @@ Parameters per type (explicit gains, or a design target and the helpers of :mod:
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
+from nurbs_cnc.core.checks import finite_number
 from nurbs_cnc.core.control.analysis import LoopAnalysis, UnstableDesignError, check_stability
 from nurbs_cnc.core.control.base import AxisController
 from nurbs_cnc.core.control.design import design_lead_lag, design_loop_shaping, design_pole_placement
@@ -88,16 +88,6 @@ def _per_axis(machine, value, axis: str, where: str):
     return value
 
 
-def _number(value, where: str) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{where} must be a number, got {value!r}") from None
-    if not math.isfinite(number):
-        raise InputError(f"{where} must be finite, got {value!r}")
-    return number
-
-
 # -- plants --------------------------------------------------------------------------------------
 def drive_dynamics(machine, axis: str) -> DriveDynamics:
     """The normalized dynamics of ``axis`` from the machine's ``plant.axes`` entry."""
@@ -109,7 +99,7 @@ def drive_dynamics(machine, axis: str) -> DriveDynamics:
     raw = dict(entries[axis])
     for form in _PLANT_FORMS:
         if set(raw) == set(form):
-            values = [_number(raw[k], f"{where}.{k}") for k in form]
+            values = [finite_number(raw[k], f"{where}.{k}") for k in form]
             try:
                 if form[0] == "m":
                     return DriveDynamics(values[0], values[1], unit)
@@ -128,14 +118,14 @@ def build_plant(machine, axis: str, *, quantize: bool = True, coulomb_friction: 
     ``quantize`` is False) and Coulomb friction (machine value unless given)."""
     section = machine.plant or {}
     dynamics = drive_dynamics(machine, axis)
-    dac = _number(section.get("dac_limit_V", 10.0), _where(machine, "plant.dac_limit_V"))
+    dac = finite_number(section.get("dac_limit_V", 10.0), _where(machine, "plant.dac_limit_V"))
     res = _per_axis(machine, section.get("encoder_resolution", 0.0), axis,
                     _where(machine, "plant.encoder_resolution"))
-    res = _number(res, _where(machine, f"plant.encoder_resolution.{axis}")) if quantize else 0.0
+    res = finite_number(res, _where(machine, f"plant.encoder_resolution.{axis}")) if quantize else 0.0
     if coulomb_friction is None:
         coulomb_friction = _per_axis(machine, section.get("coulomb_friction_V", 0.0), axis,
                                      _where(machine, "plant.coulomb_friction_V"))
-    fc = _number(coulomb_friction, _where(machine, f"plant.coulomb_friction_V.{axis}"))
+    fc = finite_number(coulomb_friction, _where(machine, f"plant.coulomb_friction_V.{axis}"))
     return DrivePlant(dynamics, machine.sample_time, dac_limit=dac, encoder_resolution=res,
                       coulomb_friction=fc, name=axis)
 
@@ -207,7 +197,7 @@ def _build(machine, axis, resolved, plant):
 
     def num(key, default=None):
         value = get(key, default)
-        return None if value is None else _number(value, f"{where}: {key}")
+        return None if value is None else finite_number(value, f"{where}: {key}")
 
     ff_mode = check_mode(get("feedforward", "velocity_acceleration" if kind == "sliding_mode" else "none"))
     method = get("discretization", "tustin")

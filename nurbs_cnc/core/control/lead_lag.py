@@ -8,25 +8,18 @@ is explicit and can be held when the DAC saturates.
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from nurbs_cnc.core.checks import positive_number
 from nurbs_cnc.core.control.base import AxisController
 from nurbs_cnc.core.control.discretize import check_method, first_order, integrator
-from nurbs_cnc.core.errors import InputError
 
 __all__ = ["LeadLag"]
 
 
 def _param(value, name: str, kind: str, *, positive: bool = True) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{kind}: {name} must be a number, got {value!r}") from None
-    if not math.isfinite(number) or number < 0.0 or (positive and number == 0.0):
-        raise InputError(f"{kind}: {name} must be finite and {'> 0' if positive else '>= 0'}, got {value!r}")
-    return number
+    """A controller parameter, named in errors as '<kind>: <name>'."""
+    return positive_number(value, f"{kind}: {name}", strict=positive)
 
 
 class LeadLag(AxisController):

@@ -17,23 +17,10 @@ from typing import NamedTuple
 import numpy as np
 from scipy.linalg import expm
 
+from nurbs_cnc.core.checks import finite_number
 from nurbs_cnc.core.errors import InputError
 
 __all__ = ["DriveDynamics", "DrivePlant", "Measurement", "zoh_matrices"]
-
-
-def _finite(value, where: str, *, positive: bool = False, nonnegative: bool = False) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{where} must be a number, got {value!r}") from None
-    if not math.isfinite(number):
-        raise InputError(f"{where} must be finite, got {value!r}")
-    if positive and number <= 0.0:
-        raise InputError(f"{where} must be > 0, got {number!r}")
-    if nonnegative and number < 0.0:
-        raise InputError(f"{where} must be >= 0, got {number!r}")
-    return number
 
 
 class Measurement(NamedTuple):
@@ -57,8 +44,8 @@ class DriveDynamics:
     unit: str = "mm"
 
     def __post_init__(self):
-        object.__setattr__(self, "m", _finite(self.m, "drive inertia m [V s^2/unit]", positive=True))
-        object.__setattr__(self, "c", _finite(self.c, "drive damping c [V s/unit]", nonnegative=True))
+        object.__setattr__(self, "m", finite_number(self.m, "drive inertia m [V s^2/unit]", positive=True))
+        object.__setattr__(self, "c", finite_number(self.c, "drive damping c [V s/unit]", nonnegative=True))
         if self.unit not in ("mm", "rad"):
             raise InputError(f"drive unit must be 'mm' or 'rad', got {self.unit!r}")
 
@@ -66,19 +53,19 @@ class DriveDynamics:
     def from_linear_motor(cls, amplifier_gain: float, force_constant: float, encoder_gain: float,
                           mass: float, damping: float) -> "DriveDynamics":
         """Table 4.3: K_a [A/V], K_t [N/A], K_e [mm/m], mass [kg], b [N s/m] -> m, c per mm."""
-        gain = (_finite(amplifier_gain, "K_a [A/V]", positive=True)
-                * _finite(force_constant, "K_t [N/A]", positive=True)
-                * _finite(encoder_gain, "K_e [mm/m]", positive=True))
-        return cls(_finite(mass, "mass [kg]", positive=True) / gain,
-                   _finite(damping, "damping b [N s/m]", nonnegative=True) / gain, "mm")
+        gain = (finite_number(amplifier_gain, "K_a [A/V]", positive=True)
+                * finite_number(force_constant, "K_t [N/A]", positive=True)
+                * finite_number(encoder_gain, "K_e [mm/m]", positive=True))
+        return cls(finite_number(mass, "mass [kg]", positive=True) / gain,
+                   finite_number(damping, "damping b [N s/m]", nonnegative=True) / gain, "mm")
 
     @classmethod
     def from_rotary(cls, inertia: float, damping: float, gain: float, unit: str = "mm") -> "DriveDynamics":
         """Table 5.1: J [kg m^2], B [N m s/rad] and the overall gain K_a K_t K_e (torque per volt
         times encoder units per motor radian), so that m = J/(K_a K_t K_e), c = B/(K_a K_t K_e)."""
-        gain = _finite(gain, "K_a K_t K_e", positive=True)
-        return cls(_finite(inertia, "J [kg m^2]", positive=True) / gain,
-                   _finite(damping, "B [N m s/rad]", nonnegative=True) / gain, unit)
+        gain = finite_number(gain, "K_a K_t K_e", positive=True)
+        return cls(finite_number(inertia, "J [kg m^2]", positive=True) / gain,
+                   finite_number(damping, "B [N m s/rad]", nonnegative=True) / gain, unit)
 
     @property
     def time_constant(self) -> float:
@@ -91,7 +78,7 @@ class DriveDynamics:
 
     def discretize(self, sample_time: float) -> tuple[np.ndarray, np.ndarray]:
         """Exact ZOH pair (Phi (2, 2), Gamma (2,)) at ``sample_time`` [s]."""
-        return zoh_matrices(self, _finite(sample_time, "sample time [s]", positive=True))
+        return zoh_matrices(self, finite_number(sample_time, "sample time [s]", positive=True))
 
     def transfer_function(self, sample_time: float) -> tuple[np.ndarray, np.ndarray]:
         """ZOH transfer function position/voltage (Eq. 5.5) as (num, den), descending powers of z."""
@@ -147,11 +134,11 @@ class DrivePlant:
                  encoder_resolution: float = 0.0, coulomb_friction: float = 0.0, name: str = "axis"):
         self.dynamics = dynamics
         self.name = str(name)
-        self.sample_time = _finite(sample_time, f"axis {name!r}: sample time [s]", positive=True)
-        self.dac_limit = _finite(dac_limit, f"axis {name!r}: DAC limit [V]", positive=True)
-        self.encoder_resolution = _finite(encoder_resolution, f"axis {name!r}: encoder resolution",
+        self.sample_time = finite_number(sample_time, f"axis {name!r}: sample time [s]", positive=True)
+        self.dac_limit = finite_number(dac_limit, f"axis {name!r}: DAC limit [V]", positive=True)
+        self.encoder_resolution = finite_number(encoder_resolution, f"axis {name!r}: encoder resolution",
                                           nonnegative=True)
-        self.coulomb_friction = _finite(coulomb_friction, f"axis {name!r}: Coulomb friction [V]",
+        self.coulomb_friction = finite_number(coulomb_friction, f"axis {name!r}: Coulomb friction [V]",
                                         nonnegative=True)
         phi, gamma = dynamics.discretize(self.sample_time)
         self.phi, self.gamma = phi, gamma
@@ -163,8 +150,8 @@ class DrivePlant:
     # -- state ---------------------------------------------------------------------------------
     def reset(self, q0: float = 0.0, v0: float = 0.0) -> Measurement:
         """Put the axis at position ``q0``, velocity ``v0``; returns the measurement there."""
-        self._q = _finite(q0, f"axis {self.name!r}: initial position")
-        self._v = _finite(v0, f"axis {self.name!r}: initial velocity")
+        self._q = finite_number(q0, f"axis {self.name!r}: initial position")
+        self._v = finite_number(v0, f"axis {self.name!r}: initial velocity")
         self.steps = 0
         self.last_effort = 0.0
         self.saturated = False
