@@ -84,11 +84,8 @@ class KnotSpanTaylorStepper:
         self.fallbacks += fell_back
         return u + du
 
-    def _length_to(self, u: float, knot: float) -> float:
-        """Arc length from u to the knot ending its span: Gauss-Legendre on |C'| (smooth in a span)."""
-        return self._length_to_from(u, knot)
-
-    def _length_to_from(self, a: float, b: float) -> float:
+    def _length(self, a: float, b: float) -> float:
+        """Arc length from a to b inside one span: Gauss-Legendre on |C'| (smooth in a span)."""
         if b <= a:
             return 0.0
         half = 0.5 * (b - a)
@@ -104,7 +101,7 @@ class KnotSpanTaylorStepper:
             return predicted
         # The prediction left span i: carry the residual knot for knot (Lei et al.).
         self.crossings += 1
-        residual = ds - self._length_to(u, knots[i + 1])
+        residual = ds - self._length(u, knots[i + 1])
         if residual < 0.0:                      # the knot is not reached after all
             return min(self._taylor(knots[i + 1], residual), math.nextafter(knots[i + 1], -math.inf))
         i += 1
@@ -130,7 +127,7 @@ class KnotSpanTaylorStepper:
         lo, hi = self._knots[i], self._knots[i + 1]
         u = lo + (hi - lo) * min(max(target / self._lengths[i], 0.0), 1.0)
         for _ in range(50):
-            value = self._length_to_from(lo, u) - target
+            value = self._length(lo, u) - target
             if value > 0.0:
                 hi = u
             else:
