@@ -24,9 +24,8 @@ from nurbs_cnc.core.fitting.constraints import (DerivativeConstraint, PositionCo
                                                 validate_constraints)
 from nurbs_cnc.core.fitting.knot_vector import initial_control_point_count
 from nurbs_cnc.core.fitting.lower_spline import ObjectiveWeights
-from nurbs_cnc.core.fitting.parameters import chord_length_parameters, chord_lengths
+from nurbs_cnc.core.fitting.parameters import chord_lengths
 from nurbs_cnc.core.fitting.result import FitResult, IterationRecord
-from nurbs_cnc.core.fitting.start_constraints import estimate_end_derivatives
 from nurbs_cnc.core.fitting.tolerance_loop import FitProblem, run_tolerance_loop
 
 __all__ = ["FitOptions", "fit_toolpath", "prepare_problem"]
@@ -69,8 +68,8 @@ class FitOptions:
         PositionConstraint / DerivativeConstraint / TangentConstraint at data-point indices of the
         input (before any dropping; a negative index counts from the end).
     end_tangent : bool
-        Open paths: also fix C'(u_m), estimated from the last ``derivative_window`` points as
-        the start's derivatives are (Eq. 3.20-3.21), beside the fixed end point. Over many passes
+        Open paths: also fix C'(u_m) (end continuity 1: the last two control points), estimated
+        from the last ``derivative_window`` points as the start's derivatives are (Eq. 3.20-3.21). Over many passes
         of parameter correction a free last span's parameter speed can sink (to 0.2 of the
         chord-length speed on the fan example), and every interpolator's error then gathers there.
     derivative_window : int
@@ -238,7 +237,10 @@ def prepare_problem(cl, options: FitOptions) -> FitProblem:
     upper_closed = bool(closed and O is not None and np.arccos(np.clip(O[0] @ O[-1], -1, 1)) <= 1e-6)
 
     start_order = min(options.start_continuity, p)
-    end_order = start_order if closed else 0
+    if options.end_tangent and closed:
+        raise InputError("end_tangent is for open paths: a closed path's seam already carries the start's "
+                         f"C^{start_order} conditions")
+    end_order = start_order if closed else int(options.end_tangent)
     n_fixed = start_order + 1 + end_order + 1
     n_points = q.shape[0]
     minimum = max(p + 1, n_fixed + 1)
@@ -266,15 +268,6 @@ def prepare_problem(cl, options: FitOptions) -> FitProblem:
         if not keep[index]:
             raise InputError(f"constraint at point {index}: the point was dropped as a duplicate")
         constraints.append(replace(c, index=int(index_map[index])))
-    if options.end_tangent:
-        if closed:
-            raise InputError("end_tangent is for open paths: a closed path's seam already carries the start's "
-                             f"C^{start_order} conditions")
-        # The start's estimate (Eq. 3.20-3.21) run backwards from the end: the reversed data's
-        # derivative in u_m - u is -C'(u_m).
-        u_bar = chord_length_parameters(q)
-        d1, _ = estimate_end_derivatives(u_bar[-1] - u_bar[::-1], q[::-1], window=options.derivative_window)
-        constraints.append(DerivativeConstraint(index=n_points - 1, order=1, value=tuple(-d1)))
     constraints = validate_constraints(constraints, n_points, q.shape[1], start_order=start_order,
                                        end_order=end_order)
     # The constraints need free control points: d (n + 1 - n_fixed) unknowns must exceed their rows.
@@ -291,7 +284,7 @@ def prepare_problem(cl, options: FitOptions) -> FitProblem:
         tol_position=options.tol_position, tol_chord=options.tol_chord,
         tol_orientation=options.tol_orientation if O is not None else None,
         initial_control_points=int(initial), max_control_points=int(cap),
-        tool_axis_length=float(options.tool_axis_length), start_order=start_order,
+        tool_axis_length=float(options.tool_axis_length), start_order=start_order, end_order=end_order,
         derivative_window=options.derivative_window, constraints=constraints,
         insertions=options.insertions_per_iteration, dropped_points=dropped, source=source,
         upper_closed=upper_closed)

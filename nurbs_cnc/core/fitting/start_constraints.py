@@ -103,7 +103,8 @@ class EndConditions:
     start_order : int
         Continuity fixed at the start: 0 (point), 1 (tangent), 2 (curvature; the thesis).
     end_order : int
-        0 for an open path (fixed end point), ``start_order`` for a closed one.
+        ``start_order`` for a closed path; for an open one 0 (fixed end point) or higher (the end's
+        derivatives too, estimated from the last points as the start's are).
     """
 
     start: np.ndarray
@@ -112,12 +113,22 @@ class EndConditions:
     end_order: int = 0
 
     @classmethod
-    def from_data(cls, u_bar, q, *, closed: bool, order: int = 2, window: int = 7) -> "EndConditions":
+    def from_data(cls, u_bar, q, *, closed: bool, order: int = 2, window: int = 7,
+                  end_order: int = 0) -> "EndConditions":
+        """``end_order`` applies to an open path (a closed one takes ``order`` at its seam)."""
         q = np.asarray(q, dtype=float)
         d1, d2 = estimate_end_derivatives(u_bar, q, closed=closed, window=window)
         start = np.stack([q[0], d1, d2])
-        end = np.stack([q[-1], d1, d2]) if closed else np.stack([q[-1], np.zeros_like(d1), np.zeros_like(d2)])
-        return cls(start=start, end=end, start_order=int(order), end_order=int(order) if closed else 0)
+        if closed:
+            return cls(start=start, end=np.stack([q[-1], d1, d2]), start_order=int(order), end_order=int(order))
+        if end_order:
+            # The start's estimate run backwards: in u_m - u the reversed data's slope is -C'(u_m).
+            u_bar = np.asarray(u_bar, dtype=float)
+            e1, e2 = estimate_end_derivatives(u_bar[-1] - u_bar[::-1], q[::-1], window=window)
+            end = np.stack([q[-1], -e1, e2])
+        else:
+            end = np.stack([q[-1], np.zeros_like(d1), np.zeros_like(d2)])
+        return cls(start=start, end=end, start_order=int(order), end_order=int(end_order))
 
     @property
     def n_fixed(self) -> int:

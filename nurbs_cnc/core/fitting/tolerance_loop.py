@@ -63,6 +63,7 @@ class FitProblem:
     max_control_points: int
     tool_axis_length: float
     start_order: int = 2
+    end_order: int = 0              # open paths: 0 (end point) or 1 (and tangent); closed: start_order
     derivative_window: int = 7
     constraints: tuple = ()
     insertions: int | None = None
@@ -303,7 +304,7 @@ def run_tolerance_loop(problem: FitProblem, progress: Callable[[IterationRecord]
     q, p = problem.q, problem.degree
     u = chord_length_parameters(q)  # Eq. 3.31-3.32
     ends = EndConditions.from_data(u, q, closed=problem.closed, order=problem.start_order,
-                                   window=problem.derivative_window)
+                                   end_order=problem.end_order, window=problem.derivative_window)
     knots = averaged_knot_vector(u, problem.initial_control_points, p)  # Eq. 3.33-3.35
     history: list[IterationRecord] = []
     best: _Pass | None = None

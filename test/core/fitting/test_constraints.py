@@ -65,5 +65,7 @@ def test_end_tangent_fixes_the_end_derivative_estimated_like_the_start(wavy):
     closed = np.vstack([wavy, wavy[:1]])
     with pytest.raises(InputError, match="end_tangent is for open paths"):
         fit_toolpath(closed, tol_chord=None, end_tangent=True)
+    with pytest.raises(InputError, match="the end point's derivatives up to order 1 are already fixed"):
+        fit_toolpath(wavy, tol_chord=None, end_tangent=True, constraints=(TangentConstraint(-1, (1, 0, 0)),))
     with pytest.raises(InputError, match="end_tangent = 1 must be True or False"):
         fit_toolpath(wavy, end_tangent=1)
