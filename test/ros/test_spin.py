@@ -86,6 +86,11 @@ def test_timers_services_and_clients_and_entities_added_while_spinning(context):
         pub.publish(Int32(data=7))
         executor.spin_once(0.02)
     assert got and set(got) == {7}
+    # The loop above hands most wake-ups to the subscription; spin on for the timer alone, so the
+    # period is measured over enough ticks however the publications happened to fall.
+    end = time.monotonic() + 5.0
+    while len(ticks) <= 30 and time.monotonic() < end:
+        executor.spin_once(0.05)
     periods = [b - a for a, b in zip(ticks, ticks[1:])]
     assert len(ticks) > 10 and sorted(periods)[len(periods) // 2] == pytest.approx(0.01, abs=0.005)
     executor.shutdown()
