@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy import stats
 
 from nurbs_cnc.bag.qos import QosProfile
 from nurbs_cnc.bag.reader import BagReader
@@ -63,9 +64,9 @@ def test_replay_is_byte_identical_in_order_and_timing(tmp_path, cdr, processes, 
     received = wait_json(out, 90, subscriber)["messages"]
     assert player.wait(30) == 0, (tmp_path / "player.log").read_text()
     _assert_same_messages(received, recorded)
-    for stamp in (2, 3):  # at reception and at publication
+    for stamp in (3, 2):  # at publication and at reception
         in_order = sorted(received, key=lambda r: r[stamp])
-        _assert_timing(np.abs(np.diff([r[stamp] for r in in_order]) - np.diff([r[2] for r in recorded])))
+        _assert_schedule([r[stamp] for r in in_order], [r[2] for r in recorded])
 
 
 def _assert_same_messages(received, recorded):
@@ -78,20 +79,31 @@ def _assert_same_messages(received, recorded):
         assert [r[1] for r in received if r[0] == topic] == [r[1] for r in recorded if r[0] == topic]
 
 
-def _assert_timing(error):
-    """Inter-message timing within 1 ms of the recording: asserted for the median gap. This
-    machine's vCPUs stall now and then (a bare busy loop here sees gaps of 10-80 ms several
-    times a second while other jobs run), and a stall of the player, or of the subscriber's
-    DDS thread that stamps the reception, shows as one long gap and one short one; those tail
-    figures are printed, not asserted. A wrong schedule (rate, drift, pause accounting) moves
-    the median and fails."""
-    error = np.asarray(error) / 1e6
-    text = (f"timing error [ms]: median {np.median(error):.3f}, p80 {np.percentile(error, 80):.3f}, "
-            f"p95 {np.percentile(error, 95):.3f}, max {error.max():.3f}, "
-            f"within 1 ms: {np.mean(error < 1.0):.0%}")
+def _assert_schedule(published, recorded, rate=1.0):
+    """The player publishes on one absolute schedule: each message at its recorded offset from
+    the first, divided by ``rate``. Checked on the publication (DDS source) stamps, robustly,
+    because this machine's vCPUs stall (a bare busy loop sees 10-120 ms gaps while other jobs
+    run) and a stall makes a few messages late, never early:
+    - the Theil-Sen line through publication against recorded time has slope 1/rate within 2 %
+      (a wrong rate, a burst, or a schedule that drifts, fails);
+    - half the messages lie within 10 ms of that line (one that ignores the recorded gaps, or
+      stalls and never catches up, fails: the bag's gaps are 2-25 ms).
+    With six busy loops on this 2-core machine the worst of 20 checks was 0.9 % and 4.7 ms.
+    The latency itself (median a few microseconds here) is measured by bench_bag.py.
+    Returns the line's intercept [ns]: where the schedule started."""
+    published = np.asarray(published, dtype=np.float64)
+    scheduled = (np.asarray(recorded, dtype=np.float64) - recorded[0]) / rate
+    slope = stats.theilslopes(published - published[0], scheduled)[0]
+    residual = published - published[0] - slope * scheduled
+    intercept = np.median(residual)
+    residual -= intercept
+    text = (f"publication against schedule: slope {slope:.5f}, |residual| [ms] median "
+            f"{np.median(np.abs(residual)) / 1e6:.3f}, max {np.abs(residual).max() / 1e6:.3f}; "
+            f"signed p10/p50/p90 {np.percentile(residual, [10, 50, 90]).round(-3) / 1e6}")
     print(text)
-    assert np.median(error) < 0.5, text
-    assert np.mean(error < 1.0) > 0.5, text
+    assert abs(slope - 1.0) < 0.02, text
+    assert np.median(np.abs(residual)) < 10e6, text
+    return published[0] + intercept
 
 
 def test_pause_and_resume_through_the_service(tmp_path, cdr, processes, wait_json):
@@ -108,15 +120,20 @@ def test_pause_and_resume_through_the_service(tmp_path, cdr, processes, wait_jso
     received = report["messages"]
     _assert_same_messages(received, recorded)
     received = sorted(received, key=lambda r: r[3])
-    times = np.array([r[2] for r in received])
-    during_pause = np.count_nonzero((times > report["paused"] + 50_000_000) & (times < report["resumed_2"]))
-    assert during_pause == 0
-    gaps = np.diff(times)
-    k = int(np.argmax(gaps))
-    assert gaps[k] > 900_000_000  # the 1 s pause
+    published = np.array([r[3] for r in received])
+    # the player's stamps: the pause reply came before report["paused"]; 50 ms for a message
+    # that was already being published when the request arrived
+    during_pause = (published > report["paused"] + 50_000_000) & (published < report["resumed_2"])
+    assert not np.any(during_pause)
+    k = int(np.argmax(np.diff(published)))
     assert recorded[k + 1][2] - recorded[k][2] < 30_000_000  # where the bag itself had no gap
-    # after the pause the recorded timing resumes
-    _assert_timing(np.abs(np.diff(times[k + 1:]) - np.diff([r[2] for r in recorded])[k + 1:]))
+    log_times = [r[2] for r in recorded]
+    before = _assert_schedule(published[:k + 1], log_times[:k + 1])
+    after = _assert_schedule(published[k + 1:], log_times[k + 1:])
+    # the pause shifts the schedule by its length: the rest plays at the recorded timing
+    shift = after - before - (log_times[k + 1] - log_times[0])
+    pause = report["resumed_2"] - report["paused"]
+    assert abs(shift - pause) < 200_000_000, (shift / 1e6, pause / 1e6)
 
 
 def test_topic_selection_and_bag_time_on_clock(tmp_path, cdr, processes, wait_json, typestore):
@@ -151,8 +168,7 @@ def test_topic_selection_and_bag_time_on_clock(tmp_path, cdr, processes, wait_js
             ahead += [c for c in pending if c.sec * 10**9 + c.nanosec > log_time]
             pending = []
     assert not ahead
-    played = np.diff([r[2] for r in received if r[0] == "/p/a"])
-    _assert_timing(np.abs(played - np.diff([r[2] for r in only_a]) / 2))
+    _assert_schedule(sorted(r[3] for r in received if r[0] == "/p/a"), [r[2] for r in only_a], rate=2)
 
 
 def test_loop_plays_the_bag_again(tmp_path, cdr, processes, wait_json):
