@@ -41,20 +41,24 @@ def read_bag(path) -> dict:
 
 def split_runs(bag: dict) -> list[dict]:
     """The per-sample streams of a bag of several cycles, one dict per run: a stream's run ends
-    where its stamps fall back to 0 (a re-sent state repeats its stamp, it never goes back)."""
+    where its stamps fall back to 0 (a re-sent state repeats its stamp, it never goes back).
+    A topic with several publishers (the servos' efforts, told apart by their joint name) is
+    split per publisher: the recorder interleaves them in arrival order, so one axis' step 1
+    can come before another's step 0."""
     runs: list[dict] = []
     for topic, messages in bag.items():
         if not hasattr(messages[0], "header"):
             continue
-        part, last = -1, None
+        part, last = {}, {}
         for m in messages:
+            sender = tuple(getattr(m, "name", ()))
             t = _ns(m.header.stamp)
-            if last is None or (t == 0 and t < last):
-                part += 1
-                if part == len(runs):
+            if sender not in last or (t == 0 and t < last[sender]):
+                part[sender] = part.get(sender, -1) + 1
+                if part[sender] == len(runs):
                     runs.append({})
-            runs[part].setdefault(topic, []).append(m)
-            last = t
+            runs[part[sender]].setdefault(topic, []).append(m)
+            last[sender] = t
     return runs
 
 
@@ -153,7 +157,10 @@ def test_a_second_cycle_start_in_the_same_graph_repeats_the_run_exactly(tmp_path
     assert outcome.status == "done" and [r["state"] for r in outcome.runs] == ["done", "done"], outcome.summary()
     assert [r["run"] for r in outcome.runs] == [1, 2]
     _no_process_left(outcome)
-    first, second = (recorded_arrays(run, 1_000_000, 5) for run in split_runs(read_bag(bag)))
+    runs = split_runs(read_bag(bag))
+    samples = {"/cnc/axis_effort", "/cnc/axis_reference", "/cnc/joint_states", "/cnc/tool_reference", "/cnc/tool_state"}
+    assert [samples <= set(run) for run in runs] == [True, True]
+    first, second = (recorded_arrays(run, 1_000_000, 5) for run in runs)
     for name, value in first.items():
         assert np.array_equal(value, second[name]), name
     _compare(second, _offline(document, params_file))
