@@ -1,4 +1,4 @@
-"""The recorder node against a publisher process: every message, byte for byte, latched topics
+"""The recorder node against a publisher process: every message, unaltered, latched topics
 included; SIGINT finishes the bag; after SIGKILL the complete chunks are recovered."""
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 
 from nurbs_cnc.bag.recovery import scan
@@ -16,30 +17,42 @@ pytestmark = [pytest.mark.ros, pytest.mark.timeout(180)]
 RECORDER = "nurbs_cnc.ros.nodes.bag_recorder"
 
 
-def _same(recorded, published):
-    """Equal payloads, in order, up to trailing alignment padding: the payload DDS delivers and
-    the one rclpy's serialize_message returns may end in a different number (< 8) of zero
-    bytes; the bag holds what DDS delivered."""
-    if len(recorded) != len(published):
-        return False
-    for r, p in zip(recorded, published):
-        n = min(len(r), len(p))
-        tail = r[n:] + p[n:]
-        if r[:n] != p[:n] or len(tail) >= 16 or set(tail) - {"0"}:
-            return False
-    return True
+def _canonical(typestore, type_name: str, message) -> str:
+    """A message serialized by rosbags, as hex: CDR with zeroed padding."""
+    return typestore.serialize_cdr(message, type_name).hex()
 
 
 def _read(bag, typestore):
+    """({topic: [payload hex, ...]}, message count, {topic: offered QoS}, expected), read by
+    rosbags. Each recorded payload is deserialized and serialized again by rosbags (so
+    compared field for field, every byte of content, whatever DDS left in its padding);
+    ``expected(topic, published)`` serializes the publisher helper's messages the same way."""
     from rosbags.highlevel import AnyReader
 
     with AnyReader([bag], default_typestore=typestore) as reader:
+        types = {c.topic: c.msgtype for c in reader.connections}
         got: dict[str, list[str]] = {}
         for connection, _, raw in reader.messages():
-            reader.deserialize(raw, connection.msgtype)
-            got.setdefault(connection.topic, []).append(bytes(raw).hex())
+            message = reader.deserialize(raw, connection.msgtype)
+            got.setdefault(connection.topic, []).append(_canonical(typestore, connection.msgtype, message))
         qos = {c.topic: c.ext.offered_qos_profiles for c in reader.connections}
-        return got, reader.message_count, qos
+        count = reader.message_count
+
+    def expected(topic, published):
+        return [_canonical(typestore, types[topic], _helper_message(typestore, types[topic], item))
+                for item in published]
+    return got, count, qos, expected
+
+
+def _helper_message(typestore, type_name: str, item):
+    """The message publisher.py sent: a String's data, or JointState number k."""
+    t = typestore.types
+    if type_name == "std_msgs/msg/String":
+        return t[type_name](data=item)
+    sec, nanosec = divmod(item, 1000)
+    header = t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec), frame_id="")
+    return t[type_name](header=header, name=["x", "y", "z", "a", "c"], position=np.full(5, float(item)),
+                        velocity=np.full(5, 0.5), effort=np.empty(0))
 
 
 def test_records_every_message_of_every_topic_including_latched(tmp_path, processes, wait_json, typestore):
@@ -58,9 +71,10 @@ def test_records_every_message_of_every_topic_including_latched(tmp_path, proces
     time.sleep(0.5)
     assert processes.stop(recorder) == 0, (tmp_path / "recorder.log").read_text()
 
-    got, count, qos = _read(bag, typestore)
+    got, count, qos, expected = _read(bag, typestore)
     for topic, messages in published.items():
-        assert _same(got.get(topic, []), messages), f"{topic}: {len(got.get(topic, []))} of {len(messages)}"
+        assert topic in got, f"{topic}: nothing recorded"
+        assert got[topic] == expected(topic, messages), f"{topic}: {len(got[topic])} of {len(messages)}"
     metadata = read_metadata(bag)
     assert count == metadata.message_count
     assert {t.topic_metadata.name: t.message_count for t in metadata.topics_with_message_count} == \
@@ -85,13 +99,13 @@ def test_only_the_given_topics_and_best_effort_publishers(tmp_path, processes, w
     time.sleep(0.3)
     assert processes.stop(recorder, sig=signal.SIGTERM) == 0  # SIGTERM finishes the bag too
     assert processes.stop(other) == 0
-    got, _, qos = _read(bag, typestore)
+    got, _, qos, expected = _read(bag, typestore)
     assert set(got) == {"/u/a"}
     assert qos["/u/a"][0].reliability.name == "BEST_EFFORT"
     # best effort on loopback loses little; whatever arrived is in order and unaltered
     assert len(got["/u/a"]) >= 0.9 * len(published["/u/a"])
-    index = {h.rstrip("0"): k for k, h in enumerate(published["/u/a"])}  # padding-blind key
-    positions = [index[h.rstrip("0")] for h in got["/u/a"]]
+    index = {h: k for k, h in enumerate(expected("/u/a", published["/u/a"]))}
+    positions = [index[h] for h in got["/u/a"]]
     assert positions == sorted(positions)
 
 
@@ -119,11 +133,11 @@ def test_sigkilled_recorder_is_recovered_up_to_its_last_chunk(tmp_path, processe
     out = capsys.readouterr().out
     assert f"recovered {found.message_count} messages" in out
 
-    got, count, _ = _read(bag, typestore)
+    got, count, _, expected = _read(bag, typestore)
     assert count == found.message_count
     for topic in ("/k/a", "/k/b"):
         kept = got.get(topic, [])
-        assert _same(kept, published[topic][:len(kept)])  # a prefix: nothing reordered or altered
+        assert kept == expected(topic, published[topic][:len(kept)])  # a prefix: nothing reordered or altered
     assert 1500 <= len(got["/k/a"]) + len(got["/k/b"]) < 4000
 
 

@@ -4,8 +4,10 @@
 
 Publishes a std_msgs/String on ``--latched`` (reliable, transient_local) at once; waits until
 every stream topic has a subscriber; then publishes ``count`` sensor_msgs/JointState messages
-round robin over ``--topics``, one every ``period`` seconds; waits for the acknowledgements and
-writes {topic: [hex of each serialized message, in order]} to OUT.json. Then it lingers until
+round robin over ``--topics``, one every ``period`` seconds (message k: stamp k ns, positions
+[k] * 5, velocities [0.5] * 5, joints x y z a c); waits for the acknowledgements and writes
+{topic: [k of each message, in order]} (the latched topic: [its string]) to OUT.json. Contents,
+not serialize_message's bytes: rclpy leaves their alignment padding uninitialized. Then it lingers until
 SIGINT/SIGTERM (so that a latched message stays available).
 """
 from __future__ import annotations
@@ -36,7 +38,6 @@ for sig in (signal.SIGINT, signal.SIGTERM):
     signal.signal(sig, lambda *_: stop.set())
 from rclpy.duration import Duration  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-from rclpy.serialization import serialize_message  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
@@ -48,7 +49,7 @@ if args.latched:
     latched = node.create_publisher(String, args.latched, latched_qos)
     message = String(data="toolpath document v1")
     latched.publish(message)
-    published[args.latched] = [serialize_message(message).hex()]
+    published[args.latched] = [message.data]
 qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT if args.best_effort
                  else ReliabilityPolicy.RELIABLE)
 publishers = [node.create_publisher(JointState, t, qos) for t in args.topics]
@@ -68,7 +69,7 @@ for k in range(args.count):
     message = JointState(name=["x", "y", "z", "a", "c"], position=[float(k)] * 5, velocity=[0.5] * 5)
     message.header.stamp.sec, message.header.stamp.nanosec = divmod(k, 1000)
     publishers[index].publish(message)
-    published[args.topics[index]].append(serialize_message(message).hex())
+    published[args.topics[index]].append(k)
     if args.progress and k % 100 == 0:
         with open(args.progress + ".tmp", "w") as f:
             f.write(str(k + 1))
