@@ -112,3 +112,26 @@ def test_effort_lookup_finds_the_axis_or_nothing():
     foreign = serialize_message(JointState(name=["b"], effort=[1.0]))
     assert layouts.lookup(foreign[:len(layouts.layouts["x"].template)]) is None
     assert layouts.lookup(serialize_message(JointState(name=["x", "y"], effort=[1.0, 2.0]))) is None
+
+
+@pytest.mark.parametrize("make", ["joint_states", "effort", "velocity_only", "pose", "pose_unframed", "trajectory"])
+def test_encoded_messages_are_the_canonical_cdr_with_zeroed_padding(make):
+    """What the graph publishes is byte for byte what an independent serializer (rosbags, which
+    zeroes padding) writes for the same message: no stale heap bytes reach the wire or the bags."""
+    from nurbs_cnc.ros.nodes.wire import JointTrajectoryLayout, PoseStampedLayout
+
+    rng = np.random.default_rng(7)
+    raw, type_name = {
+        "joint_states": lambda: (JointStateLayout(AXES).encode(3, 4, *rng.normal(size=(3, 5))),
+                                 "sensor_msgs/msg/JointState"),
+        "effort": lambda: (JointStateLayout(["c"], (0, 0, 1)).encode(1, 2, effort=(0.5,)), "sensor_msgs/msg/JointState"),
+        "velocity_only": lambda: (JointStateLayout(["x", "yy", "zzz"], (0, 3, 1)).encode(1, 2, velocity=(1, 2, 3),
+                                                                                    effort=(4,)),
+                                  "sensor_msgs/msg/JointState"),
+        "pose": lambda: (PoseStampedLayout("workpiece").encode(5, 6, rng.normal(size=7)), "geometry_msgs/msg/PoseStamped"),
+        "pose_unframed": lambda: (PoseStampedLayout("").encode(5, 6, rng.normal(size=7)), "geometry_msgs/msg/PoseStamped"),
+        "trajectory": lambda: (JointTrajectoryLayout(["x", "yy", "c"], 3, 1_000_000, "w").encode(
+            1, 2, *rng.normal(size=(3, 3, 3))), "trajectory_msgs/msg/JointTrajectory"),
+    }[make]()
+    store = get_typestore(Stores.ROS2_JAZZY)
+    assert bytes(store.serialize_cdr(store.deserialize_cdr(raw, type_name), type_name)) == raw

@@ -2,8 +2,9 @@
 
 Per step and axis the graph exchanges one sensor_msgs/JointState each way; building and parsing
 them as rclpy message objects costs more than the controller step itself. Their layout never
-changes within a run (same names, same array sizes), so a template serialized once by rclpy
-gives the byte offsets of the stamp and of each float64 array; a message is then written with
+changes within a run (same names, same array sizes), so a template computed once from the CDR
+rules (and checked against rclpy's serializer) gives the byte offsets of the stamp and of each
+float64 array, with the padding zeroed; a message is then written with
 ``struct.pack_into`` into a copy of the template and published as bytes (rclpy publishes
 serialized data as is), and read with ``struct.unpack_from`` from a raw subscription. Anything
 that does not match the template (another sender's layout, big-endian CDR) is deserialized the
@@ -19,46 +20,80 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 
 _STAMP = struct.Struct("<iI")
-_SEC_MARK, _NSEC_MARK = 0x5EC0ABCD, 0x7A0BCDEF
 
 
-def _marker(array: int, i: int) -> float:
-    # distinct, exactly representable doubles whose bytes do not occur elsewhere in the template
-    return struct.unpack("<d", struct.pack("<II", 0x9E3779B9 ^ (i * 2654435761 & 0xFFFFFFFF), 0x7FE12300 + array))[0]
+class _CdrBuilder:
+    """Little-endian CDR as rmw_fastrtps writes it, with zeroed padding (rclpy's serializer
+    leaves padding uninitialized, so its bytes would carry stale heap contents into every
+    published message and bag). Alignment is relative to the payload after the 4-byte
+    encapsulation header. ``fixed`` collects the (offset, length) of the bytes that identify a
+    layout: lengths, strings, constant fields; never the values or the padding."""
+
+    def __init__(self):
+        self.buf = bytearray(b"\x00\x01\x00\x00")
+        self.fixed: list[tuple[int, int]] = []
+
+    def align(self, k: int) -> None:
+        self.buf.extend(b"\x00" * (-(len(self.buf) - 4) % k))
+
+    def uint32(self, value: int) -> None:
+        self.align(4)
+        self.fixed.append((len(self.buf), 4))
+        self.buf.extend(struct.pack("<I", value))
+
+    def string(self, text: str) -> tuple[int, bytes]:
+        """A string: (offset, bytes) of it with its length field."""
+        encoded = text.encode() + b"\x00"
+        self.uint32(len(encoded))
+        at = len(self.buf) - 4
+        self.fixed.append((len(self.buf), len(encoded)))
+        self.buf.extend(encoded)
+        return at, bytes(self.buf[at:])
+
+    def stamp(self, value: tuple[int, int] | None = None) -> int:
+        """A builtin_interfaces Time: its offset. ``value`` given: a constant, part of the layout."""
+        self.align(4)
+        at = len(self.buf)
+        if value is not None:
+            self.fixed.append((at, 8))
+        self.buf.extend(_STAMP.pack(*(value or (0, 0))))
+        return at
+
+    def doubles(self, count: int, sequence: bool = True) -> int:
+        """``count`` float64 (a sequence: with its length first): the offset of the first."""
+        if sequence:
+            self.uint32(count)
+        if count:
+            self.align(8)
+        at = len(self.buf)
+        self.buf.extend(b"\x00" * (8 * count))
+        return at
+
+    def regions(self, raw: bytes) -> list[tuple[int, bytes]]:
+        return [(o, bytes(raw[o:o + k])) for o, k in self.fixed]
 
 
 class JointStateLayout:
-    """CDR offsets of a JointState with fixed ``names`` and ``sizes`` = (position, velocity, effort) lengths."""
+    """CDR offsets of a JointState with fixed ``names`` and ``sizes`` = (position, velocity, effort) lengths,
+    frame_id empty. Computed from the CDR rules and checked against rclpy's serializer once."""
 
     def __init__(self, names, sizes=(None, None, None)):
         self.names = list(names)
         n = len(self.names)
         self.sizes = tuple(n if s is None else int(s) for s in sizes)
-        msg = JointState(name=self.names)
-        msg.header.stamp.sec, msg.header.stamp.nanosec = _SEC_MARK, _NSEC_MARK
-        msg.position, msg.velocity, msg.effort = ([_marker(a, i) for i in range(size)]
-                                                  for a, size in enumerate(self.sizes))
-        raw = serialize_message(msg)
-        if raw[:2] != b"\x00\x01":
-            raise RuntimeError("rclpy did not serialize little-endian CDR")
-        self.stamp_offset = raw.index(_STAMP.pack(_SEC_MARK, _NSEC_MARK))
-        self.offsets = tuple(raw.index(struct.pack("<d", _marker(a, 0))) if size else None
-                             for a, size in enumerate(self.sizes))
-        self.formats = tuple(struct.Struct(f"<{size}d") for size in self.sizes)
         if not self.sizes[2]:
             raise ValueError("a JointState layout needs a non-empty effort array (it ends the message)")
-        # serialize_message can hand back a buffer longer than the CDR (trailing bytes of its
-        # allocation); the message ends with the last effort value
-        self.template = raw[:self.offsets[2] + 8 * self.sizes[2]]
-        # the names as CDR strings (length, bytes, NUL); the padding between fields is not
-        # initialized by the serializer, so only these regions identify a layout
-        self.name_regions = []
-        at = self.stamp_offset + 8
-        for name in self.names:
-            encoded = struct.pack("<I", len(name.encode()) + 1) + name.encode() + b"\x00"
-            at = raw.index(encoded, at)
-            self.name_regions.append((at, encoded))
-            at += len(encoded)
+        cdr = _CdrBuilder()
+        self.stamp_offset = cdr.stamp()
+        cdr.string("")
+        cdr.uint32(n)
+        self.name_regions = [cdr.string(name) for name in self.names]   # (offset, CDR string)
+        offsets = [cdr.doubles(size) for size in self.sizes]
+        self.offsets = tuple(o if size else None for o, size in zip(offsets, self.sizes))
+        self.formats = tuple(struct.Struct(f"<{size}d") for size in self.sizes)
+        self.template = bytes(cdr.buf)
+        self._regions = cdr.regions(self.template)                     # every length and name
+        self._check_against_rclpy()
 
     def encode(self, sec: int, nanosec: int, position=(), velocity=(), effort=()) -> bytes:
         buf = bytearray(self.template)
@@ -71,7 +106,7 @@ class JointStateLayout:
     def matches(self, raw: bytes) -> bool:
         if len(raw) != len(self.template) or raw[1] != 1:        # same size, little-endian CDR
             return False
-        return all(raw[o:o + len(e)] == e for o, e in self.name_regions)
+        return all(raw[o:o + len(e)] == e for o, e in self._regions)
 
     def stamp(self, raw: bytes) -> tuple[int, int]:
         return _STAMP.unpack_from(raw, self.stamp_offset)
@@ -79,6 +114,19 @@ class JointStateLayout:
     def values(self, raw: bytes, array: int) -> tuple:
         """(position, velocity, effort)[array] of a matching message."""
         return self.formats[array].unpack_from(raw, self.offsets[array])
+
+    def _check_against_rclpy(self) -> None:
+        arrays = [np.arange(size, dtype=float) + 0.25 + 10 * a for a, size in enumerate(self.sizes)]
+        raw = self.encode(5, 6, *arrays)
+        msg = deserialize_message(raw, JointState)
+        ok = (list(msg.name) == self.names and (msg.header.stamp.sec, msg.header.stamp.nanosec) == (5, 6)
+              and msg.header.frame_id == ""
+              and all(list(got) == want.tolist() for got, want in zip((msg.position, msg.velocity, msg.effort), arrays)))
+        theirs = serialize_message(msg)[:len(self.template)]   # may hold spare capacity at the end
+        ok = ok and self.matches(theirs) and all(
+            self.values(theirs, a) == tuple(arrays[a]) for a in range(3) if self.offsets[a] is not None)
+        if not ok:
+            raise RuntimeError("the computed JointState layout disagrees with rclpy's serializer")
 
 
 class EffortLayouts:
@@ -112,27 +160,20 @@ def decode(raw: bytes, msg_type=JointState):
 
 class PoseStampedLayout:
     """CDR offsets of a geometry_msgs/PoseStamped with a fixed frame_id: the stamp and the seven
-    doubles position (x, y, z), orientation (x, y, z, w), which CDR stores contiguously."""
+    doubles position (x, y, z), orientation (x, y, z, w), which CDR stores contiguously.
+    Computed from the CDR rules and checked against rclpy's serializer once."""
 
     _POSE = struct.Struct("<7d")
 
     def __init__(self, frame_id: str = ""):
-        from geometry_msgs.msg import PoseStamped
-
         self.frame_id = frame_id
-        msg = PoseStamped()
-        msg.header.frame_id = frame_id
-        msg.header.stamp.sec, msg.header.stamp.nanosec = _SEC_MARK, _NSEC_MARK
-        p, o = msg.pose.position, msg.pose.orientation
-        p.x, p.y, p.z, o.x, o.y, o.z, o.w = (_marker(0, i) for i in range(7))
-        raw = serialize_message(msg)
-        if raw[:2] != b"\x00\x01":
-            raise RuntimeError("rclpy did not serialize little-endian CDR")
-        self.stamp_offset = raw.index(_STAMP.pack(_SEC_MARK, _NSEC_MARK))
-        self.pose_offset = raw.index(struct.pack("<d", _marker(0, 0)))
-        self.template = raw[:self.pose_offset + 56]
-        encoded = frame_id.encode()
-        self._frame = (self.stamp_offset + 8, struct.pack("<I", len(encoded) + 1) + encoded + b"\x00")
+        cdr = _CdrBuilder()
+        self.stamp_offset = cdr.stamp()
+        cdr.string(frame_id)
+        self.pose_offset = cdr.doubles(7, sequence=False)
+        self.template = bytes(cdr.buf)
+        self._regions = cdr.regions(self.template)
+        self._check_against_rclpy()
 
     def encode(self, sec: int, nanosec: int, pose) -> bytes:
         """``pose`` = (px, py, pz, qx, qy, qz, qw)."""
@@ -142,8 +183,8 @@ class PoseStampedLayout:
         return bytes(buf)
 
     def matches(self, raw: bytes) -> bool:
-        at, frame = self._frame
-        return len(raw) == len(self.template) and raw[1] == 1 and raw[at:at + len(frame)] == frame
+        return (len(raw) == len(self.template) and raw[1] == 1
+                and all(raw[o:o + len(e)] == e for o, e in self._regions))
 
     def stamp(self, raw: bytes) -> tuple[int, int]:
         return _STAMP.unpack_from(raw, self.stamp_offset)
@@ -151,67 +192,53 @@ class PoseStampedLayout:
     def pose(self, raw: bytes) -> tuple:
         return self._POSE.unpack_from(raw, self.pose_offset)
 
+    def _check_against_rclpy(self) -> None:
+        from geometry_msgs.msg import PoseStamped
+
+        pose = tuple(0.5 + i for i in range(7))
+        msg = deserialize_message(self.encode(5, 6, pose), PoseStamped)
+        p, o = msg.pose.position, msg.pose.orientation
+        ok = (msg.header.frame_id == self.frame_id and (msg.header.stamp.sec, msg.header.stamp.nanosec) == (5, 6)
+              and (p.x, p.y, p.z, o.x, o.y, o.z, o.w) == pose)
+        theirs = serialize_message(msg)[:len(self.template)]
+        if not (ok and self.matches(theirs) and self.pose(theirs) == pose):
+            raise RuntimeError("the computed PoseStamped layout disagrees with rclpy's serializer")
+
 
 class JointTrajectoryLayout:
     """CDR of a trajectory_msgs/JointTrajectory block of the lockstep: fixed ``names`` (m axes),
     ``n`` points, point i with positions, velocities and accelerations of m values, no effort,
     time_from_start = i ``ts_ns``; header.frame_id ``frame_id``.
 
-    The byte layout is computed from the CDR rules (4-byte lengths and 8-byte aligned doubles,
-    relative to the payload after the 4-byte encapsulation header) and checked against rclpy's
-    serializer once per layout. ``encode`` writes the (n, m) arrays of a block with one numpy
-    assignment; ``decode`` reads them back from any message with the same layout, which
-    ``matches`` tells from every length field, name and time_from_start (not the padding,
-    which serializers leave uninitialized).
+    The byte layout is computed from the CDR rules and checked against rclpy's serializer once
+    per layout. ``encode`` writes the (n, m) arrays of a block with one numpy assignment;
+    ``decode`` reads them back from any message with the same layout, which ``matches`` tells
+    from every length field, name and time_from_start (not the padding, which serializers
+    leave uninitialized).
     """
 
     def __init__(self, names, n: int, ts_ns: int, frame_id: str = ""):
         self.names, self.n, self.ts_ns, self.frame_id = list(names), int(n), int(ts_ns), frame_id
         m = len(self.names)
-        buf = bytearray(b"\x00\x01\x00\x00")
-        fixed: list[tuple[int, int]] = []               # (offset, length) of the bytes that identify it
-        doubles: list[int] = []                         # offset of each float64, in (array, point, axis) order
-
-        def align(k: int) -> None:
-            buf.extend(b"\x00" * (-(len(buf) - 4) % k))
-
-        def uint32(value: int, fix: bool = True) -> None:
-            align(4)
-            if fix:
-                fixed.append((len(buf), 4))
-            buf.extend(struct.pack("<I", value))
-
-        def string(text: str) -> None:
-            encoded = text.encode() + b"\x00"
-            uint32(len(encoded))
-            fixed.append((len(buf), len(encoded)))
-            buf.extend(encoded)
-
-        align(4)
-        self.stamp_offset = len(buf)
-        buf.extend(b"\x00" * 8)
-        string(frame_id)
-        uint32(m)
+        cdr = _CdrBuilder()
+        self.stamp_offset = cdr.stamp()
+        cdr.string(frame_id)
+        cdr.uint32(m)
         for name in self.names:
-            string(name)
-        uint32(self.n)
-        offsets = [[[] for _ in range(self.n)] for _ in range(3)]
+            cdr.string(name)
+        cdr.uint32(self.n)
+        offsets = np.empty((3, self.n), dtype=np.int64)
         for i in range(self.n):
             for array in range(3):
-                uint32(m)
-                align(8)
-                offsets[array][i] = [len(buf) + 8 * j for j in range(m)]
-                buf.extend(b"\x00" * (8 * m))
-            uint32(0)                                   # effort
-            align(4)
-            fixed.append((len(buf), 8))
-            buf.extend(_STAMP.pack(*divmod(i * self.ts_ns, 1_000_000_000)))
-        doubles = np.array(offsets, dtype=np.int64).reshape(3, self.n, m)
+                offsets[array, i] = cdr.doubles(m)
+            cdr.doubles(0)                              # effort
+            cdr.stamp(divmod(i * self.ts_ns, 1_000_000_000))
+        doubles = offsets[:, :, None] + 8 * np.arange(m)
         if np.any((doubles - 4) % 8):
             raise RuntimeError("JointTrajectory doubles off their 8-byte alignment")
-        self.template = bytes(buf)
+        self.template = bytes(cdr.buf)
         self._index = (doubles - 4) // 8                  # into a float64 view of the payload
-        self._fixed = np.concatenate([np.arange(o, o + k) for o, k in fixed])
+        self._fixed = np.concatenate([np.arange(o, o + k) for o, k in cdr.fixed])
         self._fixed_bytes = np.frombuffer(self.template, dtype=np.uint8)[self._fixed]
         self._check_against_rclpy()
 
