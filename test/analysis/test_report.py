@@ -101,9 +101,9 @@ def test_a_bag_of_two_cycles_reports_one_cycle_by_its_run_states(xy_run, xy_bag,
     single = bag_report(ReportOptions(bag=xy_bag, output=tmp_path / "single", plots=False)).metrics
     last = bag_report(ReportOptions(bag=bag, output=tmp_path / "last", plots=False))
     first = bag_report(ReportOptions(bag=bag, output=tmp_path / "first", plots=False, cycle=1))
-    for result, number in ((last, 2), (first, 1)):
+    for result, cycle in ((last, 2), (first, 1)):
         assert result.status == "complete" and result.metrics.coverage.samples == 1080
-        assert f"the bag holds 2 cycles (runs 1, 2); this report covers cycle {number} (--cycle N for another)" \
+        assert f"the bag holds 2 cycles (runs 1, 2); this report covers cycle {cycle} (--cycle N for another)" \
             in result.notes
     assert first.metrics.base["axis_tracking_error"] == single.base["axis_tracking_error"]
     one, two = (extract_run(bag, cycle=c) for c in (1, 2))

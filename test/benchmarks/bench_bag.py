@@ -189,7 +189,7 @@ def naive_recorder_main(output: str, depth: int) -> None:
 
     rclpy = environment.init(args=[])
     from nurbs_cnc.bag.writer import BagWriter, TopicInfo
-    from nurbs_cnc.ros.bag_player import message_class
+    from nurbs_cnc.ros.bag_bridge import message_class
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
     stop = []

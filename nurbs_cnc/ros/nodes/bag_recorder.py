@@ -51,7 +51,7 @@ from nurbs_cnc.bag.metadata import BagMetadata
 from nurbs_cnc.bag.qos import adapt_request_to_offers
 from nurbs_cnc.bag.writer import DEFAULT_CHUNK_SIZE, BagWriter, TopicInfo, WriterOptions
 from nurbs_cnc.core.errors import InputError, NurbsCncError
-from nurbs_cnc.ros.bag_player import message_class, qos_from_rclpy, qos_to_rclpy
+from nurbs_cnc.ros.bag_bridge import message_class, qos_from_rclpy, qos_to_rclpy
 
 NODE_NAME = "bag_recorder"
 
