@@ -32,6 +32,8 @@ class RunConfig:
     settle_time : s the end pose is held after the feed profile ends (the servos settle) [s].
     v_max, a_max, j_max : tangential feed limits [mm/s, mm/s^2, mm/s^3]; chord_error [mm] and
         k_star [1/mm] (Eq. 4.69) are optional geometric limits; profile : transition shape.
+    thesis_curve : schedule against the thesis' constraint curve alone (transitions always at
+        A_max, J_max; Eq. 4.76-4.77), not the scale ladder (nurbs_cnc.core.feed.constraints).
     eps_mse : FCP tolerance (Eq. 4.17), used when the toolpath has no feed_correction section.
     quantize : encoder quantization on; check_strokes : stroke violations are errors.
     """
@@ -47,6 +49,7 @@ class RunConfig:
     chord_error: float | None = None
     k_star: float | None = None
     profile: str = "limited-jerk"
+    thesis_curve: bool = False
     eps_mse: float = 1e-12
     quantize: bool = True
     check_strokes: bool = True
@@ -64,6 +67,9 @@ class RunConfig:
             object.__setattr__(self, name, _positive(getattr(self, name), name))
         for name in ("chord_error", "k_star"):
             object.__setattr__(self, name, _positive(getattr(self, name), name, optional=True))
+        for name in ("thesis_curve", "quantize", "check_strokes"):
+            if not isinstance(getattr(self, name), bool):
+                raise InputError(f"run config: {name} must be true or false, got {getattr(self, name)!r}")
 
     def controller_spec(self) -> dict | None:
         """The spec for nurbs_cnc.core.control.build_axes: type and the feedforward override."""

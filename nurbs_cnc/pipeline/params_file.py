@@ -29,6 +29,7 @@ PARAMETER_KEYS = {
     "machine": "machine", "controller": "controller", "feedforward": "feedforward", "branch": "branch",
     "settle_time": "settle_time", "v_max": "v_max", "a_max": "a_max", "j_max": "j_max",
     "chord_error": "chord_error", "k_star": "k_star", "profile": "profile", "eps_mse": "eps_mse",
+    "thesis_curve": "thesis_curve",
     "quantize": "quantize", "check_strokes": "check_strokes",
 }
 _UNSET = {"controller": "", "feedforward": "", "chord_error": 0.0, "k_star": 0.0}

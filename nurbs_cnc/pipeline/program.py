@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.core.feed import FeedLimits, FeedProfile
+from nurbs_cnc.core.feed.constraints import DEFAULT_SCALES
 from nurbs_cnc.core.feed.schedule import schedule_toolpath
 from nurbs_cnc.core.interpolation.fcp import FeedCorrectionPolynomial
 from nurbs_cnc.core.machine import Machine, load_machine
@@ -50,7 +51,8 @@ def attach_feed_correction(toolpath: ToolpathDocument, eps_mse: float = 1e-12,
 
 def feed_limits(machine: Machine, config: RunConfig) -> FeedLimits:
     return FeedLimits(V_max=config.v_max, A_max=config.a_max, J_max=config.j_max, chord_error=config.chord_error,
-                      Ts=machine.sample_time, k_star=config.k_star)
+                      Ts=machine.sample_time, k_star=config.k_star,
+                      scales=(1.0,) if config.thesis_curve else DEFAULT_SCALES)
 
 
 def schedule_feed(toolpath: ToolpathDocument, machine: Machine | str, config: RunConfig):

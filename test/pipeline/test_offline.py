@@ -141,3 +141,31 @@ def test_simulate_command_writes_series_and_metrics(tmp_path, capsys):
     assert list(series["axis_names"]) == ["x", "y"]
     assert main(["simulate", str(doc), "--machine", "mill", "-o", str(out)]) == 2
     assert "unknown machine 'mill'" in capsys.readouterr().err
+
+
+def test_thesis_curve_option_schedules_against_the_thesis_constraint_curve_alone(tmp_path):
+    """``thesis_curve: true`` (params file, --thesis-curve) is the feed core's scales = (1,):
+    every transition at A_max, J_max (Eq. 4.76-4.77). On the fan the ladder is faster within the
+    same drive limits; the thesis' curve gives the cycle time test_schedule_toolpath compares
+    with the thesis' 6.795 s."""
+    from nurbs_cnc.core.feed.schedule import schedule_toolpath
+    from nurbs_cnc.core.machine import load_machine
+    from nurbs_cnc.pipeline.program import feed_limits, schedule_feed
+
+    params = tmp_path / "run.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    machine: xy_table\n    thesis_curve: true\n")
+    assert run_config_from_params(params).thesis_curve is True
+    config = dataclasses.replace(FAN_CONFIG, thesis_curve=True)
+    machine = load_machine("xy_table")
+    assert feed_limits(machine, config).scales == (1.0,) and len(feed_limits(machine, FAN_CONFIG).scales) > 1
+    document = fan_document()
+    thesis = schedule_feed(document, machine, config)
+    core = schedule_toolpath(document, machine, dataclasses.replace(feed_limits(machine, FAN_CONFIG), scales=(1.0,)))
+    assert thesis.duration == core.duration
+    assert schedule_feed(document, machine, FAN_CONFIG).duration < 0.95 * thesis.duration
+    with pytest.raises(InputError, match="run config: thesis_curve must be true or false, got 'yes'"):
+        RunConfig(thesis_curve="yes")
+    out = tmp_path / "out"
+    fan_document().to_file(tmp_path / "fan.json")
+    assert main(["simulate", str(tmp_path / "fan.json"), "--params-file", str(params), "-o", str(out)]) == 0
+    assert json.loads((out / "metrics.json").read_text())["config"]["thesis_curve"] is True

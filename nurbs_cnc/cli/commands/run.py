@@ -14,7 +14,7 @@ import sys
 from nurbs_cnc.cli.commands.simulate import add_run_arguments
 
 RUN_PARAMETERS = ("controller", "feedforward", "branch", "settle_time", "v_max", "a_max", "j_max", "chord_error",
-                  "k_star", "profile", "eps_mse")
+                  "k_star", "profile", "thesis_curve", "eps_mse")
 
 
 def register(subparsers) -> None:

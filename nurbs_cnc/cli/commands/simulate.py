@@ -28,6 +28,8 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--chord-error", type=float, default=None, dest="chord_error", help="chord error [mm]")
     parser.add_argument("--kstar", type=float, default=None, dest="k_star", help="curvature rule k* [1/mm]")
     parser.add_argument("--profile", default=None, choices=("limited-jerk", "smooth"), help="transition shape")
+    parser.add_argument("--thesis-curve", action="store_true", default=None, dest="thesis_curve",
+                        help="schedule against the thesis' constraint curve alone (transitions at A_max, J_max)")
     parser.add_argument("--eps-mse", type=float, default=None, dest="eps_mse",
                         help="FCP tolerance when the toolpath has none (default 1e-12)")
 
@@ -37,7 +39,7 @@ def run_config(args):
     from nurbs_cnc.pipeline.params_file import run_config_from_params
 
     fields = ("machine", "controller", "feedforward", "branch", "settle_time", "v_max", "a_max", "j_max",
-              "chord_error", "k_star", "profile", "eps_mse")
+              "chord_error", "k_star", "profile", "thesis_curve", "eps_mse")
     overrides = {f: getattr(args, f, None) for f in fields}
     if getattr(args, "params_file", None):
         return run_config_from_params(args.params_file, **overrides)

@@ -97,6 +97,7 @@ RUN_PARAMS = {
     "chord_error": Param("chord_error", 0.0, "chord error limit ER [mm] (0 = none)", 0.0, 100.0),
     "k_star": Param("k_star", 0.0, "curvature rule k* [1/mm] (Eq. 4.69; 0 = none)", 0.0, 1e6),
     "profile": Param("profile", "limited-jerk", "feed transition shape", choices=("limited-jerk", "smooth")),
+    "thesis_curve": Param("thesis_curve", False, "the thesis' constraint curve alone (transitions at A_max, J_max)"),
     "quantize": Param("quantize", True, "encoder quantization of the simulated drives"),
 }
 

@@ -4,7 +4,7 @@ Subscribes ``toolpath`` (latched JSON document), publishes ``feed_profile`` (std
 latched): the versioned feed-profile document (nurbs_cnc.io.feed_document) whose
 ``source.toolpath`` is the digest of the toolpath text it was planned for.
 
-Parameters: machine, branch, v_max, a_max, j_max, chord_error, k_star, profile (see README).
+Parameters: machine, branch, v_max, a_max, j_max, chord_error, k_star, profile, thesis_curve (see README).
 """
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from nurbs_cnc.ros.nodes import common
 from nurbs_cnc.ros.params import declare
 
 PARAMS = common.run_params("machine", "branch", "v_max", "a_max", "j_max", "chord_error", "k_star",
-                           "profile") + (common.EXECUTOR,)
+                           "profile", "thesis_curve") + (common.EXECUTOR,)
 
 
 class FeedScheduler(Node):
