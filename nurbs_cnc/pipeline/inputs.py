@@ -20,6 +20,20 @@ def fit_cl(cl, *, fcp_eps: float = 1e-12, source: str | None = None, options=Non
     return result.to_document(fcp_eps=fcp_eps, **({"source": {"id": source}} if source else {}))
 
 
+def example_fit_options(spec: str):
+    """The fit settings a built-in CL example ships (FitOptions), or None when ``spec`` is no
+    such example. The fan, for one, needs alpha = 1e-13 where the thesis' 1e-8 cannot hold its
+    turns (nurbs_cnc/examples/fan.py)."""
+    import importlib
+
+    from nurbs_cnc import examples
+
+    if spec not in examples.available():
+        return None
+    module = importlib.import_module(examples.get(spec).module)
+    return module.fit_options() if hasattr(module, "fit_options") else None
+
+
 def load_toolpath(spec: str, *, fcp_eps: float = 1e-12, machine=None, options=None) -> ToolpathDocument:
     """A toolpath from ``spec``: a .json toolpath document, a CL file (CSV / APT / G-code,
     fitted with ``options``), or a built-in example name (see ``nurbs-cnc example``; a CL
@@ -34,11 +48,8 @@ def load_toolpath(spec: str, *, fcp_eps: float = 1e-12, machine=None, options=No
     from nurbs_cnc import examples
 
     if spec in examples.available():
-        if options is None:                     # a CL example ships the fit settings it needs
-            import importlib
-
-            module = importlib.import_module(examples.get(spec).module)
-            options = module.fit_options() if hasattr(module, "fit_options") else None
+        if options is None:
+            options = example_fit_options(spec)
         built = examples.build(spec)
         if isinstance(built, ToolpathDocument):
             return built

@@ -148,3 +148,23 @@ def test_fit_constraints_from_parameters(tmp_path):
     np.testing.assert_allclose(curve(np.array([1.0]), 1)[0], expected, rtol=1e-9, atol=1e-6)
     tangent = curve(np.array([u[44]]), 1)[0]
     assert abs(tangent[0]) < 1e-9 * np.linalg.norm(tangent)                 # tangent:44:0,1,0 (the pivot)
+
+
+def test_a_cl_example_is_fitted_with_its_own_settings_unless_a_parameter_says_otherwise(tmp_path):
+    """``program: fan`` (the CL example) fits as ``simulate fan`` does, with the settings the
+    example ships (quintic, alpha 1e-13: the default 1e-8 cannot hold its turns); a fit
+    parameter the user sets, even to its default value, overrides that one setting."""
+    from nurbs_cnc.examples import fan_toolpath
+
+    shipped = fan_toolpath.document()
+    for response in _fit_with(tmp_path, "own", "fan"):
+        assert response["success"], response["message"]
+        report = json.loads(response["message"])
+        assert (report["degree"], report["control_points"]) == (5, shipped.spline().tool_tip.n_control_points)
+        assert abs(report["length_mm"] - shipped.length) < 1e-9
+    looser, _ = _fit_with(tmp_path, "looser", "fan", "tol_position:=0.1")
+    assert looser["success"], looser["message"]
+    report = json.loads(looser["message"])
+    assert report["degree"] == 5 and report["control_points"] < shipped.spline().tool_tip.n_control_points
+    default_alpha, _ = _fit_with(tmp_path, "alpha", "fan", "alpha:=1e-8")     # the default, set on purpose
+    assert not default_alpha["success"] and "alpha = 1e-08" in default_alpha["message"]

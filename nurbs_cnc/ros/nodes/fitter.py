@@ -13,7 +13,9 @@ Parameters: program (string), eps_mse (FCP tolerance, Eq. 4.17), path_samples (i
 machine (kinematics for G-code A/C words), and the fit settings degree, tol_position,
 tol_chord, tol_orientation, max_control_points, initial_control_points, tool_axis_length
 (0 = unchecked / automatic), the objective weights gamma, beta, alpha (Eq. 3.66), constraints
-(';'-separated specs, nurbs_cnc.io.constraint_spec) and end_tangent.
+(';'-separated specs, nurbs_cnc.io.constraint_spec) and end_tangent. A built-in CL example
+(``program: fan``) is fitted with the settings it ships, as ``nurbs-cnc simulate`` fits it;
+the fit parameters the user sets (at launch or later) override those.
 """
 from __future__ import annotations
 
@@ -55,6 +57,11 @@ PARAMS = (
     common.EXECUTOR,
 )
 
+# The parameters that are FitOptions fields (same names); 0 means "unset" for some.
+FIT_PARAMETERS = ("degree", "tol_position", "tol_chord", "tol_orientation", "max_control_points",
+                  "initial_control_points", "tool_axis_length", "gamma", "beta", "alpha", "constraints", "end_tangent")
+_ZERO_IS_UNSET = {"tol_position", "tol_chord", "tol_orientation", "max_control_points", "initial_control_points"}
+
 
 def report_of(document) -> dict:
     """The JSON fit report of a toolpath document (the service response)."""
@@ -72,6 +79,11 @@ class Fitter(Node):
     def __init__(self, **kwargs):
         super().__init__("fitter", namespace=common.NAMESPACE, **kwargs)
         self.params = declare(self, PARAMS)
+        # The fit parameters the user set (at launch, or later): they override a CL example's own
+        # settings. rclpy keeps the launch-time overrides in no public attribute.
+        self.fit_parameters_set = set(getattr(self, "_parameter_overrides", {})) & set(FIT_PARAMETERS)
+        self.add_post_set_parameters_callback(
+            lambda changed: self.fit_parameters_set.update({p.name for p in changed} & set(FIT_PARAMETERS)))
         self.diagnostics = Diagnostics(self)
         self.toolpath_pub = self.create_publisher(String, common.TOOLPATH, qos.LATCHED)
         self.path_pub = self.create_publisher(Path, common.TOOLPATH_PATH, qos.LATCHED)
@@ -80,18 +92,25 @@ class Fitter(Node):
         self.fits = 0
 
     # -- fitting ------------------------------------------------------------------------------
-    def _options(self):
+    def _options(self, program: str = ""):
+        """FitOptions from the fit parameters. A built-in CL example starts from the settings it
+        ships (as ``simulate`` uses them), and only the fit parameters the user set override them."""
+        import dataclasses
+
         from nurbs_cnc.core.fitting import FitOptions
         from nurbs_cnc.io.constraint_spec import parse_constraints
+        from nurbs_cnc.pipeline.inputs import example_fit_options
 
-        get = lambda name: self.get_parameter(name).value  # noqa: E731
-        return FitOptions(degree=get("degree"), tol_position=get("tol_position") or None,
-                          tol_chord=get("tol_chord") or None, tol_orientation=get("tol_orientation") or None,
-                          max_control_points=get("max_control_points") or None,
-                          initial_control_points=get("initial_control_points") or None,
-                          tool_axis_length=get("tool_axis_length"), gamma=get("gamma"), beta=get("beta"),
-                          alpha=get("alpha"), constraints=parse_constraints(get("constraints")),
-                          end_tangent=get("end_tangent"))
+        def option(name):
+            value = self.get_parameter(name).value
+            if name == "constraints":
+                return parse_constraints(value)
+            return (value or None) if name in _ZERO_IS_UNSET else value
+
+        base = example_fit_options(program)
+        if base is None:
+            return FitOptions(**{name: option(name) for name in FIT_PARAMETERS})
+        return dataclasses.replace(base, **{name: option(name) for name in sorted(self.fit_parameters_set)})
 
     def _fit_program(self, program: str):
         from nurbs_cnc.pipeline.inputs import load_toolpath
@@ -101,7 +120,7 @@ class Fitter(Node):
             raise NurbsCncError("parameter 'program' is empty: set it to a CL file, toolpath JSON or example name")
         eps = self.get_parameter("eps_mse").value
         document = load_toolpath(program, fcp_eps=eps, machine=self.get_parameter("machine").value,
-                                 options=self._options())
+                                 options=self._options(program))
         return attach_feed_correction(document, eps)
 
     def _publish(self, document) -> dict:
