@@ -107,7 +107,7 @@ def limit_violations(q, machine, t0: float = 0.0, tolerance_pct: float = 0.0) ->
     """Velocity / acceleration / jerk (:func:`axis_derivatives`) and stroke violations of the
     positions ``q`` (N, n) on ``machine``, ordered by start time. A derivative counts when it is
     strictly above its limit times (1 + tolerance_pct / 100); a stroke bound has no tolerance."""
-    tolerance_pct = _non_negative_pct(tolerance_pct)
+    tolerance_pct = check_limit_tolerance(tolerance_pct)
     q = np.asarray(q, dtype=float)
     d = axis_derivatives(q, machine.sample_time, t0)
     t_q = t0 + np.arange(q.shape[0]) * machine.sample_time
@@ -132,7 +132,8 @@ def limit_violations(q, machine, t0: float = 0.0, tolerance_pct: float = 0.0) ->
     return tuple(sorted(out, key=lambda v: (v.t_start, v.axis, v.kind)))
 
 
-def _non_negative_pct(value) -> float:
+def check_limit_tolerance(value) -> float:
+    """A limit tolerance [%] as a float: a finite number >= 0 (InputError otherwise)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
         raise InputError(f"limit tolerance must be a finite percentage >= 0, got {value!r}")
     return float(value)

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from nurbs_cnc.analysis.data import RunData
-from nurbs_cnc.analysis.metrics import LIMIT_TOLERANCE_PCT, RunMetrics, compute_metrics
+from nurbs_cnc.analysis.metrics import LIMIT_TOLERANCE_PCT, RunMetrics, check_limit_tolerance, compute_metrics
 from nurbs_cnc.core.errors import InputError
 
 __all__ = ["ReportOptions", "ReportResult", "bag_report", "write_report"]
@@ -46,9 +46,7 @@ class ReportOptions:
         if not (isinstance(self.settle_tolerance_mm, (int, float)) and math.isfinite(self.settle_tolerance_mm)
                 and self.settle_tolerance_mm > 0):
             raise InputError(f"settle tolerance must be a finite number > 0 mm, got {self.settle_tolerance_mm!r}")
-        t = self.limit_tolerance_pct
-        if isinstance(t, bool) or not (isinstance(t, (int, float)) and math.isfinite(t) and t >= 0):
-            raise InputError(f"limit tolerance must be a finite percentage >= 0, got {t!r}")
+        check_limit_tolerance(self.limit_tolerance_pct)     # before the bag is read
 
 
 @dataclass(frozen=True)
