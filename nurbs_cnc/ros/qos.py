@@ -22,12 +22,16 @@ from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-LATCHED = QoSProfile(
-    depth=1,
-    history=HistoryPolicy.KEEP_LAST,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
+_RELIABLE, _BEST_EFFORT = ReliabilityPolicy.RELIABLE, ReliabilityPolicy.BEST_EFFORT
+_TRANSIENT_LOCAL, _VOLATILE = DurabilityPolicy.TRANSIENT_LOCAL, DurabilityPolicy.VOLATILE
+
+
+def _keep_last(depth: int, reliability: ReliabilityPolicy, durability: DurabilityPolicy) -> QoSProfile:
+    """Every profile here keeps the last ``depth`` samples; they differ in these three."""
+    return QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST, reliability=reliability, durability=durability)
+
+
+LATCHED = _keep_last(1, _RELIABLE, _TRANSIENT_LOCAL)
 
 # 20 s of a 1 kHz stream: a recorder that falls behind (it shares 2 cores with the graph) must
 # catch up from the writer's history, since a keep-last writer drops what it no longer holds.
@@ -35,43 +39,17 @@ STREAM_DEPTH = 20000
 # 20 s of axis_reference blocks (100 samples each): ~3 MB of history per writer, not 300 MB.
 BLOCK_DEPTH = 200
 
-STREAM = QoSProfile(
-    depth=STREAM_DEPTH,
-    history=HistoryPolicy.KEEP_LAST,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
-
-STREAM_LIVE = QoSProfile(
-    depth=STREAM_DEPTH,
-    history=HistoryPolicy.KEEP_LAST,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
+STREAM = _keep_last(STREAM_DEPTH, _RELIABLE, _TRANSIENT_LOCAL)
+STREAM_LIVE = _keep_last(STREAM_DEPTH, _RELIABLE, _VOLATILE)
 
 # The lockstep pair (joint_states -> servos, axis_effort -> plant) read best-effort: the plant
 # re-sends an unanswered joint state every resend_period and a servo answers a re-sent state
 # again, so the exchange recovers a lost sample by itself; a reliable reader would cost the
 # writer a timer restart (an event-thread wake-up) per sample and reader. The writers still
 # offer reliable, transient-local: a recorder gets every sample.
-LOCKSTEP = QoSProfile(
-    depth=100,
-    history=HistoryPolicy.KEEP_LAST,
-    reliability=ReliabilityPolicy.BEST_EFFORT,
-    durability=DurabilityPolicy.VOLATILE,
-)
+LOCKSTEP = _keep_last(100, _BEST_EFFORT, _VOLATILE)
 
-BLOCKS = QoSProfile(
-    depth=BLOCK_DEPTH,
-    history=HistoryPolicy.KEEP_LAST,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
+BLOCKS = _keep_last(BLOCK_DEPTH, _RELIABLE, _TRANSIENT_LOCAL)
 
 # /diagnostics is read by standard tools (rqt_robot_monitor, Foxglove) with default QoS.
-DIAGNOSTICS = QoSProfile(
-    depth=100,
-    history=HistoryPolicy.KEEP_LAST,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
+DIAGNOSTICS = _keep_last(100, _RELIABLE, _VOLATILE)
