@@ -15,7 +15,6 @@ paused: playback continues where it stopped, with the recorded gaps.
 """
 from __future__ import annotations
 
-import signal
 import threading
 import time
 from dataclasses import dataclass, field
@@ -26,6 +25,7 @@ from nurbs_cnc.bag.qos import adapt_offer_to_recorded
 from nurbs_cnc.bag.reader import BagReader
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.ros.bag_bridge import message_class, qos_to_rclpy
+from nurbs_cnc.ros.signals import StopOnSignal
 
 CLOCK_TOPIC = "/clock"
 # Below this much time to go the player stops sleeping and spins: time.sleep overshoots by
@@ -277,8 +277,8 @@ def play(options: PlayOptions) -> PlayResult:
     from nurbs_cnc.ros import environment
 
     rclpy = environment.init(args=[])
-    stop = threading.Event()
-    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    signals = StopOnSignal()
+    stop = signals.event
     node = executor = spinner = player = None
     try:
         node = rclpy.create_node(options.node_name)
@@ -306,5 +306,4 @@ def play(options: PlayOptions) -> PlayResult:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-        for sig, handler in previous.items():  # a signal during the shutdown only sets `stop`
-            signal.signal(sig, handler)
+        signals.restore()                      # after the shutdown: a signal during it only sets `stop`

@@ -36,6 +36,8 @@ from rclpy.exceptions import InvalidHandle
 from rclpy.executors import Executor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
+from nurbs_cnc.ros.signals import StopOnSignal
+
 EXECUTORS = ("auto", "waitset", "events", "single")
 DEFAULT_EXECUTOR = "auto"
 
@@ -271,29 +273,6 @@ def make_executor(kind: str = "waitset", context=None):
     raise ValueError(f"executor must be one of {EXECUTORS}, got {kind!r}")
 
 
-class _StopOnSignal:
-    """SIGINT/SIGTERM end the spin loop instead of shutting rclpy down at once (rclpy's own
-    handlers do that), so the nodes can still hand their last samples over (:func:`flush_streams`)."""
-
-    def __init__(self):
-        import signal
-
-        import rclpy.signals
-
-        self.requested = False
-        rclpy.signals.uninstall_signal_handlers()
-        self._previous = {sig: signal.signal(sig, self._handler) for sig in (signal.SIGINT, signal.SIGTERM)}
-
-    def _handler(self, signum, frame) -> None:
-        self.requested = True
-
-    def restore(self) -> None:
-        import signal
-
-        for sig, handler in self._previous.items():
-            signal.signal(sig, handler)
-
-
 def flush_streams(nodes: Iterable, timeout: float = 4.0) -> list[str]:
     """Wait (up to ``timeout`` s in all) until every sample of the nodes' stream publishers is
     acknowledged, for the streams a transient-local subscriber (a recorder) reads; returns the
@@ -336,7 +315,7 @@ def spin(nodes: Iterable, kind: str = DEFAULT_EXECUTOR, until: Callable[[], bool
 
     nodes = list(nodes)
     executor = make_executor(resolve(kind, len(nodes)))
-    stop = _StopOnSignal()             # after the executor: the EventsExecutor installs handlers of its own
+    stop = StopOnSignal()              # after the executor: the EventsExecutor installs handlers of its own
     for node in nodes:
         executor.add_node(node)
     try:

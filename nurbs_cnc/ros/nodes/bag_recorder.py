@@ -40,7 +40,6 @@ the busiest topic (it holds ~1 s by default).
 from __future__ import annotations
 
 import re
-import signal
 import sys
 import threading
 import time
@@ -52,6 +51,7 @@ from nurbs_cnc.bag.qos import adapt_request_to_offers
 from nurbs_cnc.bag.writer import DEFAULT_CHUNK_SIZE, BagWriter, TopicInfo, WriterOptions
 from nurbs_cnc.core.errors import InputError, NurbsCncError
 from nurbs_cnc.ros.bag_bridge import message_class, qos_from_rclpy, qos_to_rclpy
+from nurbs_cnc.ros.signals import StopOnSignal
 
 NODE_NAME = "bag_recorder"
 
@@ -272,9 +272,7 @@ def main(argv: list[str] | None = None) -> int:
         print(__doc__)
         return 0
     rclpy = environment.init(args=argv)
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
+    stop = StopOnSignal().event                 # the process ends with the bag: nothing to restore
     node = rclpy.create_node(NODE_NAME, enable_rosout=False)
     try:
         options = options_from_parameters(node)
