@@ -2,7 +2,7 @@
 
 The feed-profile document keeps the tangential limits it was planned with and the toolpath
 document the geometry; the feed core rebuilds the same curve from them
-(:func:`nurbs_cnc.core.feed.schedule.toolpath_constraint_curve`).
+(:func:`nurbs_cnc.pipeline.program.feed_constraint_curve`).
 """
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ __all__ = ["constraint_curve_of"]
 def constraint_curve_of(data: RunData):
     """(ConstraintCurve or None, note or None) for ``data``'s toolpath, feed limits and machine."""
     from nurbs_cnc.core.feed import FeedLimits
-    from nurbs_cnc.core.feed.schedule import toolpath_constraint_curve
+    from nurbs_cnc.pipeline.program import feed_constraint_curve
 
     if data.toolpath is None or data.feed is None or not data.feed.limits:
         return None, "constraint curve not drawn: the run carries no toolpath or no feed limits"
@@ -25,7 +25,7 @@ def constraint_curve_of(data: RunData):
                                  chord_error=limits.get("chord_error"), Ts=limits.get("Ts", data.sample_time),
                                  k_star=limits.get("k_star"), scales=tuple(limits.get("scales") or (1.0,)))
         branch = str(data.config.get("branch") or _state_value(data, "branch") or "auto")
-        return toolpath_constraint_curve(data.toolpath, data.machine, feed_limits, branch=branch), None
+        return feed_constraint_curve(data.toolpath, data.machine, feed_limits, branch=branch), None
     except (KeyError, NurbsCncError) as error:
         return None, f"constraint curve not drawn: {error}"
 

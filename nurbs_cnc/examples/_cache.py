@@ -30,7 +30,7 @@ def path(name: str) -> Path:
 
 def fresh_document(name: str):
     """Fit the case now and return its document (what :func:`load` must equal)."""
-    from nurbs_cnc.core.fitting.document import build_document
+    from nurbs_cnc.io.toolpath_document import from_fit
 
     if name not in CASES:
         from nurbs_cnc.core.errors import InputError
@@ -38,8 +38,8 @@ def fresh_document(name: str):
         raise InputError(f"no cached fit {name!r}; cases: {', '.join(CASES)}")
     case = importlib.import_module(f"nurbs_cnc.examples.{CASES[name]}")
     result = case.fit().raise_for_status()
-    document = build_document(result, arc_eps=ARC_EPS,
-                              source={"id": name, "cl_example": CASES[name], "generator": "nurbs_cnc.fit"})
+    document = from_fit(result, arc_eps=ARC_EPS,
+                        source={"id": name, "cl_example": CASES[name], "generator": "nurbs_cnc.fit"})
     report = dict(document.fit_report)
     report.pop("elapsed_s", None)  # wall-clock time would make every regeneration differ
     return dataclasses.replace(document, fit_report=report)

@@ -18,6 +18,12 @@ Schema, version 1::
 Floats are written with ``repr`` (Python's json), so they round-trip bit for bit; NaN and
 infinity are rejected both ways. ``weights: null`` means all ones. ``span_s`` holds the cumulative
 length at every distinct knot.
+
+Documents are made here, not in core (core takes DoubleSpline, ArcLengthTable and
+FeedCorrectionPolynomial objects): :func:`from_fit` turns a fit result into a document,
+:func:`attach_feed_correction` fits the ``feed_correction`` section, and
+:meth:`ToolpathDocument.spline`, ``arc_length`` and :meth:`ToolpathDocument.feed_correction_polynomial`
+give the core objects back.
 """
 from __future__ import annotations
 
@@ -32,17 +38,21 @@ from typing import Mapping
 import numpy as np
 
 from nurbs_cnc.core.errors import InputError
+from nurbs_cnc.core.fitting.result import FitResult
 from nurbs_cnc.core.geometry.arclength import ArcLengthTable, arc_length
 from nurbs_cnc.core.geometry.basis import distinct_knots
 from nurbs_cnc.core.geometry.double_spline import DoubleSpline
 from nurbs_cnc.core.geometry.nurbs import NurbsCurve
+from nurbs_cnc.core.interpolation.fcp import FeedCorrectionPolynomial
+from nurbs_cnc.core.interpolation.fcp_fit import fit_feed_correction
 from nurbs_cnc.io.json_files import first_nonfinite, load_json, read_document, write_text_atomic
 
-__all__ = ["FORMAT", "VERSION", "UNITS", "ToolpathDocument"]
+__all__ = ["DEFAULT_ARC_EPS", "FORMAT", "VERSION", "UNITS", "ToolpathDocument", "attach_feed_correction", "from_fit"]
 
 FORMAT = "nurbs_cnc.toolpath"
 VERSION = 1
 UNITS = {"length": "mm", "angle": "rad"}
+DEFAULT_ARC_EPS = 1e-12  # the spiral's arc-length tolerance (seed_cases.yaml); cheap enough everywhere
 _KEYS = ("format", "version", "units", "degree", "knots", "weights", "tool_tip", "tool_axis_top",
          "tool_axis_length", "closed", "length", "arc_length", "fit_report", "feed_correction",
          "source", "extra")
@@ -195,6 +205,12 @@ class ToolpathDocument:
         table = arc_length(self._spline.tool_tip, eps)
         return dataclasses.replace(self, arc_length=table, length=table.length)
 
+    def feed_correction_polynomial(self) -> FeedCorrectionPolynomial | None:
+        """The ``feed_correction`` section as the core object (Sec. 4.2.2), or None without one."""
+        if self.feed_correction is None:
+            return None
+        return FeedCorrectionPolynomial.from_dict(self.feed_correction)
+
     # -- JSON ----------------------------------------------------------------------------------
     def to_dict(self) -> dict:
         return {
@@ -273,3 +289,58 @@ class ToolpathDocument:
     @classmethod
     def from_file(cls, path: str | os.PathLike) -> "ToolpathDocument":
         return read_document(path, "toolpath", cls.from_json)
+
+
+def from_fit(result: FitResult, *, arc_eps: float = DEFAULT_ARC_EPS, fcp_eps: float | None = None,
+             source: Mapping | str | None = None, history: bool = True,
+             extra: Mapping | None = None) -> ToolpathDocument:
+    """The document of a :class:`~nurbs_cnc.core.fitting.FitResult`: the two splines, the (u, s)
+    table the interpolator needs (Sec. 3.5, adaptive Simpson 3/8 at ``arc_eps``), the fit report
+    and, with ``fcp_eps``, the feed-correction section (Sec. 4.2.2) fitted to that table.
+
+    Parameters
+    ----------
+    result : FitResult
+    arc_eps : float
+        Tolerance of the arc-length quadrature (Eq. 3.59) for the (u, s) table and the length.
+    fcp_eps : float or None
+        If given, the feed-correction polynomial is fitted to the table with this mean-square
+        tolerance (Eq. 4.17, [u]^2) and stored in ``feed_correction``.
+    source : mapping or str, optional
+        Default: ``{"id": <the CL source or 'fit'>, "generator": "nurbs_cnc.fit"}``.
+    history : bool
+        Keep the per-iteration history in the fit report.
+    """
+    if not isinstance(result, FitResult):
+        raise InputError(f"from_fit needs a FitResult, got {type(result).__name__}")
+    table = arc_length(result.tool_tip, arc_eps)
+    report = result.report.to_dict(history=history)
+    report["length"] = table.length  # the document's length, at arc_eps
+    if source is None:
+        source = {"id": result.report.source or "fit", "generator": "nurbs_cnc.fit"}
+    document = ToolpathDocument.from_spline(
+        result.spline, source=source, arc_length=table, tool_axis_length=result.report.tool_axis_length,
+        closed=result.report.closed, fit_report=report, extra=extra)
+    return document if fcp_eps is None else attach_feed_correction(document, fcp_eps)
+
+
+def attach_feed_correction(document: ToolpathDocument, eps_mse: float = 1e-12, *,
+                           arc_length_eps: float | None = None, keep_existing: bool = False) -> ToolpathDocument:
+    """A copy of ``document`` with its ``feed_correction`` section fitted to its (u, s) table
+    (:func:`~nurbs_cnc.core.interpolation.fit_feed_correction`, Eq. 4.9-4.18).
+
+    The arc-length table must be present unless ``arc_length_eps`` is given, in which case a
+    missing table is computed at that eps_S first (the thesis uses eps_S = eps_MSE = 1e-12).
+    ``keep_existing``: leave a document that already has a feed_correction section as it is.
+    """
+    if not isinstance(document, ToolpathDocument):
+        raise InputError(f"attach_feed_correction needs a ToolpathDocument, got {type(document).__name__}")
+    if keep_existing and document.feed_correction is not None:
+        return document
+    if document.arc_length is None and arc_length_eps is not None:
+        document = document.with_arc_length(arc_length_eps)
+    if document.arc_length is None:
+        raise InputError("the toolpath document has no arc_length table (u_i, s_i) to fit the feed correction "
+                         "polynomial to; add it first (ToolpathDocument.with_arc_length(eps))")
+    fcp = fit_feed_correction(document.spline().tool_tip, document.arc_length, eps_mse)
+    return dataclasses.replace(document, feed_correction=fcp.to_dict())

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from nurbs_cnc.core.errors import InputError
-from nurbs_cnc.io.toolpath_document import ToolpathDocument
+from nurbs_cnc.io.toolpath_document import ToolpathDocument, from_fit
 
 __all__ = ["fit_cl", "load_toolpath"]
 
@@ -17,7 +17,7 @@ def fit_cl(cl, *, fcp_eps: float = 1e-12, source: str | None = None, options=Non
     from nurbs_cnc.core.fitting import fit_toolpath
 
     result = fit_toolpath(cl, options).raise_for_status()
-    return result.to_document(fcp_eps=fcp_eps, **({"source": {"id": source}} if source else {}))
+    return from_fit(result, fcp_eps=fcp_eps, **({"source": {"id": source}} if source else {}))
 
 
 def example_fit_options(spec: str):

@@ -1,8 +1,10 @@
 """A run's inputs, made ready once: the toolpath with its arc-length table and feed correction
 polynomial (Sec. 3.5, 4.2.2), the machine, and the scheduled feed profile (Sec. 4.4-4.5).
 
-The graph does the same steps in its nodes (fitter: FCP attached to the document; feed_scheduler:
-:func:`schedule_feed`), so both start from identical documents.
+The graph does the same steps in its nodes (fitter: :func:`prepare_toolpath`; feed_scheduler:
+:func:`schedule_feed`), so both start from identical documents. This is where a toolpath document
+is unpacked into the core objects the algorithms take (DoubleSpline, ArcLengthTable,
+FeedCorrectionPolynomial).
 """
 from __future__ import annotations
 
@@ -11,16 +13,18 @@ from dataclasses import dataclass
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.core.feed import FeedLimits, FeedProfile
 from nurbs_cnc.core.feed.constraints import DEFAULT_SCALES
+from nurbs_cnc.core.feed.constraints import ConstraintCurve
 from nurbs_cnc.core.feed.program_schedule import ProgramScheduleResult, schedule_program
-from nurbs_cnc.core.feed.schedule import schedule_toolpath
+from nurbs_cnc.core.feed.schedule import schedule_toolpath, toolpath_constraint_curve
 from nurbs_cnc.core.interpolation.fcp import FeedCorrectionPolynomial
+from nurbs_cnc.core.interpolation.interpolator import Interpolator
 from nurbs_cnc.core.machine import Machine, load_machine
 from nurbs_cnc.core.program import Program
-from nurbs_cnc.io.toolpath_document import ToolpathDocument
+from nurbs_cnc.io.toolpath_document import ToolpathDocument, attach_feed_correction
 from nurbs_cnc.pipeline.config import RunConfig
 
-__all__ = ["RunProgram", "attach_feed_correction", "feed_correction_of", "feed_limits", "prepare_program",
-           "schedule_feed", "schedule_program_feed"]
+__all__ = ["RunProgram", "feed_constraint_curve", "feed_correction_of", "feed_limits", "interpolator_of",
+           "prepare_program", "prepare_toolpath", "schedule_feed", "schedule_program_feed"]
 
 @dataclass(frozen=True)
 class RunProgram:
@@ -34,21 +38,40 @@ class RunProgram:
 
 
 def feed_correction_of(toolpath: ToolpathDocument) -> FeedCorrectionPolynomial:
-    if toolpath.feed_correction is None:
+    fcp = toolpath.feed_correction_polynomial()
+    if fcp is None:
         raise InputError(f"toolpath {toolpath.source.get('id')!r} has no feed_correction section; "
                          "attach one with attach_feed_correction (the fitter node does)")
-    return FeedCorrectionPolynomial.from_dict(toolpath.feed_correction)
+    return fcp
 
 
-def attach_feed_correction(toolpath: ToolpathDocument, eps_mse: float = 1e-12,
-                           arc_length_eps: float | None = None) -> ToolpathDocument:
-    """The run's policy over the interpolation core's one call: a missing arc-length table is
-    computed (at ``arc_length_eps``, default min(eps_MSE, 1e-8)) and an FCP already in the
-    document is kept, so the graph and the offline chain start from the same document."""
-    from nurbs_cnc.core.interpolation.fcp_fit import attach_feed_correction as attach
+def prepare_toolpath(toolpath: ToolpathDocument, eps_mse: float = 1e-12,
+                     arc_length_eps: float | None = None) -> ToolpathDocument:
+    """The run's policy over :func:`~nurbs_cnc.io.toolpath_document.attach_feed_correction`: a
+    missing arc-length table is computed (at ``arc_length_eps``, default min(eps_MSE, 1e-8)) and
+    an FCP already in the document is kept, so the graph and the offline chain start from the
+    same document."""
+    return attach_feed_correction(toolpath, eps_mse, keep_existing=True,
+                                  arc_length_eps=arc_length_eps if arc_length_eps is not None else min(eps_mse, 1e-8))
 
-    return attach(toolpath, eps_mse, keep_existing=True,
-                  arc_length_eps=arc_length_eps if arc_length_eps is not None else min(eps_mse, 1e-8))
+
+def interpolator_of(document: ToolpathDocument, method: str = "fcp", *, eps_mse: float | None = None,
+                    taylor_order: int = 2) -> Interpolator:
+    """The :class:`~nurbs_cnc.core.interpolation.Interpolator` of a toolpath document.
+
+    For ``fcp`` the document's ``feed_correction`` section is used unless ``eps_mse`` asks for
+    a new fit. Raises InputError when the document carries no arc-length table.
+    """
+    if document.arc_length is None:
+        raise InputError("the toolpath document has no arc_length table (u_i, s_i); add it before "
+                         "interpolating (ToolpathDocument.with_arc_length(eps))")
+    fcp = None
+    if method == "fcp" and eps_mse is None:
+        fcp = document.feed_correction_polynomial()
+        if fcp is None:
+            raise InputError("the toolpath document has no feed_correction section; pass eps_mse to fit one")
+    return Interpolator(document.spline(), document.arc_length, method, fcp=fcp, eps_mse=eps_mse,
+                        taylor_order=taylor_order)
 
 
 def feed_limits(machine: Machine, config: RunConfig) -> FeedLimits:
@@ -61,8 +84,15 @@ def schedule_feed(toolpath: ToolpathDocument, machine: Machine | str, config: Ru
     """The feed core's schedule of ``toolpath`` on ``machine`` under ``config``'s limits
     (ScheduleResult; nurbs_cnc.core.feed.schedule)."""
     machine = machine if isinstance(machine, Machine) else load_machine(machine)
-    return schedule_toolpath(toolpath, machine, feed_limits(machine, config), profile=config.profile,
-                             branch=config.branch)
+    return schedule_toolpath(toolpath.spline(), toolpath.arc_length, machine, feed_limits(machine, config),
+                             profile=config.profile, branch=config.branch)
+
+
+def feed_constraint_curve(toolpath: ToolpathDocument, machine: Machine, limits: FeedLimits, *,
+                          branch: str = "auto") -> ConstraintCurve:
+    """The constraint curve (Fig. 4.16) a feed profile of ``toolpath`` is planned under on
+    ``machine`` with ``limits`` (nurbs_cnc.core.feed.schedule.toolpath_constraint_curve)."""
+    return toolpath_constraint_curve(toolpath.spline(), toolpath.arc_length, machine, limits, branch=branch)
 
 
 def schedule_program_feed(program: Program, machine: Machine | str, config: RunConfig) -> ProgramScheduleResult:
@@ -78,7 +108,7 @@ def prepare_program(toolpath: ToolpathDocument, config: RunConfig, profile: Feed
     if not isinstance(toolpath, ToolpathDocument):
         raise InputError(f"prepare_program needs a ToolpathDocument, got {type(toolpath).__name__}")
     machine = load_machine(config.machine)
-    doc = attach_feed_correction(toolpath, config.eps_mse)
+    doc = prepare_toolpath(toolpath, config.eps_mse)
     fcp = feed_correction_of(doc)
     if profile is None:
         result = schedule_feed(doc, machine, config)

@@ -169,7 +169,8 @@ def main() -> None:
           f"{'thesis':>7s} {'sched [s]':>9s} {'usage':>6s}")
     for name, (build, machine_name, limits) in CASES.items():
         document, machine = build(), load_machine(machine_name)
-        curve = toolpath_constraint_curve(document, machine, limits)
+        spline, table = document.spline(), document.arc_length
+        curve = toolpath_constraint_curve(spline, table, machine, limits)
         topp, topp_cpu = toppra_time(document, machine, limits, curve)
         constant = FeedScheduler(level_ratio=1e12).plan(curve)
         rows = [("limited-jerk", limits), ("smooth", limits),
@@ -177,7 +178,7 @@ def main() -> None:
         for label, lim in rows:
             shape = label.split(",")[0]
             try:
-                result, cpu = best_of(lambda: schedule_toolpath(document, machine, lim, profile=shape))
+                result, cpu = best_of(lambda: schedule_toolpath(spline, table, machine, lim, profile=shape))
             except NurbsCncError as error:
                 print(f"{name:8s} {label:22s} {'-':>8s}  ({str(error)[:70]}...)")
                 continue
@@ -260,7 +261,7 @@ def toppra_segment(segment, machine, limits) -> float:
 
     capped = dataclasses.replace(limits, V_max=min(limits.V_max, segment.feed or limits.V_max))
     document = ToolpathDocument.from_spline(segment.spline, source="segment", arc_length=segment.table)
-    return toppra_time(document, machine, capped, toolpath_constraint_curve(document, machine, capped))[0]
+    return toppra_time(document, machine, capped, toolpath_constraint_curve(document.spline(), document.arc_length, machine, capped))[0]
 
 
 def programs_main() -> None:

@@ -109,10 +109,11 @@ def main() -> None:
     verdict = "meets" if dense.size / t_fcp >= TARGET_RATE else "MISSES"
     print(f"  fcp vectorized: {verdict} the {TARGET_RATE:.0e} samples/s target")
 
-    from nurbs_cnc.core.interpolation import attach_feed_correction
     from nurbs_cnc.examples import spiral_toolpath
+    from nurbs_cnc.io.toolpath_document import attach_feed_correction
+    from nurbs_cnc.pipeline.program import interpolator_of
 
-    five_axis = Interpolator.from_document(attach_feed_correction(spiral_toolpath.document(), 1e-12), "fcp")
+    five_axis = interpolator_of(attach_feed_correction(spiral_toolpath.document(), 1e-12), "fcp")
     stepper = five_axis.stepper()
     grid = np.linspace(0.0, five_axis.length, 2000).tolist()
     tick = best_of(lambda: [five_axis.pose(stepper.step(x)) for x in grid], 3) / len(grid)

@@ -52,7 +52,7 @@ def test_round_trip_is_exact(program, tmp_path):
 
 def test_a_version_1_document_loads_as_one_segment():
     from nurbs_cnc import examples
-    from nurbs_cnc.core.interpolation.fcp_fit import attach_feed_correction
+    from nurbs_cnc.io.toolpath_document import attach_feed_correction
 
     document = attach_feed_correction(examples.build("spiral_toolpath"), 1e-12)
     program = ProgramDocument.from_dict(document.to_dict()).program

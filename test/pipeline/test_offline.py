@@ -190,7 +190,8 @@ def test_thesis_curve_option_schedules_against_the_thesis_constraint_curve_alone
     assert feed_limits(machine, config).scales == (1.0,) and len(feed_limits(machine, FAN_CONFIG).scales) > 1
     document = fan_document()
     thesis = schedule_feed(document, machine, config)
-    core = schedule_toolpath(document, machine, dataclasses.replace(feed_limits(machine, FAN_CONFIG), scales=(1.0,)))
+    core = schedule_toolpath(document.spline(), document.arc_length, machine,
+                             dataclasses.replace(feed_limits(machine, FAN_CONFIG), scales=(1.0,)))
     assert thesis.duration == core.duration
     assert schedule_feed(document, machine, FAN_CONFIG).duration < 0.95 * thesis.duration
     with pytest.raises(InputError, match="run config: thesis_curve must be true or false, got 'yes'"):

@@ -215,6 +215,7 @@ def _fit_cl(args, options) -> int:
 
     from nurbs_cnc.core.errors import ConvergenceError, InputError
     from nurbs_cnc.core.fitting import fit_toolpath
+    from nurbs_cnc.io import toolpath_document
     from nurbs_cnc.io.cl_files import read_cl
 
     cl = read_cl(args.cl_file, "csv", units=args.units, machine=args.machine)
@@ -239,7 +240,7 @@ def _fit_cl(args, options) -> int:
     if not result.ok and not args.keep_best:
         raise ConvergenceError(f"{args.cl_file}: {result.report.message}; no toolpath written "
                                f"(--keep-best writes the best fit)", best=result)
-    document = result.to_document(arc_eps=args.arc_eps, fcp_eps=args.fcp_eps)
+    document = toolpath_document.from_fit(result, arc_eps=args.arc_eps, fcp_eps=args.fcp_eps)
     document.to_file(args.output)
     if not args.quiet:
         print(f"{_summary(result.report)}; wrote {args.output}", file=sys.stderr)

@@ -61,7 +61,8 @@ def run(args) -> int:
     document = ToolpathDocument.from_file(args.toolpath)
     machine = load_machine(args.machine)
     limits = default_limits(machine, args)
-    result = schedule_toolpath(document, machine, limits, profile=args.profile, step=args.step)
+    result = schedule_toolpath(document.spline(), document.arc_length, machine, limits, profile=args.profile,
+                               step=args.step)
     source = {"id": str(document.source.get("id", "unnamed")), "toolpath": str(args.toolpath),
               "machine": machine.name}
     FeedDocument.from_result(result, limits, source).to_file(args.output)

@@ -1,14 +1,16 @@
 """Feed scheduling of a fitted toolpath on a machine: geometry + kinematics -> constraint curve -> plan.
 
-    result = schedule_toolpath(document, load_machine("five_axis_trt"), FeedLimits(250, 1000, 1e4))
+    result = schedule_toolpath(spline, table, load_machine("five_axis_trt"), FeedLimits(250, 1000, 1e4))
 
 The s-grid is uniform in the tool tip's arc length. At each grid point u(s) comes from the
 arc-length table (Sec. 3.5), the tool-tip derivatives C', C'', C''' and the orientation
 derivatives from the double spline (Eq. 4.50-4.51), the axis derivatives in u from the inverse
 kinematics (Eq. 4.46-4.54) and in s by the chain rule (Eq. 4.44-4.45), and the curvature from
-Eq. 4.68. ``toolpath`` may be a ToolpathDocument (its stored arc-length table is used) or a
-DoubleSpline; :func:`path_limits` takes core objects only (DoubleSpline, ArcLengthTable, a kinematic
-model) and is what the program schedule (:mod:`.program_schedule`) calls per segment.
+Eq. 4.68. The toolpath is a DoubleSpline and its ArcLengthTable (None: computed here at
+``arc_eps``); a toolpath document is unpacked by its caller
+(:func:`nurbs_cnc.pipeline.program.schedule_feed`). :func:`path_limits` takes core objects only
+(DoubleSpline, ArcLengthTable, a kinematic model) and is what the program schedule
+(:mod:`.program_schedule`) calls per segment.
 """
 from __future__ import annotations
 
@@ -37,16 +39,14 @@ MIN_STEP = 1e-4              # ... down to this length [mm]
 REFINE_PASSES = 12
 
 
-def _spline_and_table(toolpath, arc_eps: float) -> tuple[DoubleSpline, ArcLengthTable]:
-    if isinstance(toolpath, DoubleSpline):
-        spline, table = toolpath, None
-    elif hasattr(toolpath, "spline") and hasattr(toolpath, "arc_length"):
-        spline, table = toolpath.spline(), toolpath.arc_length
-    else:
-        raise InputError(f"toolpath must be a ToolpathDocument or a DoubleSpline, got {type(toolpath).__name__}")
+def _checked_table(spline: DoubleSpline, table: ArcLengthTable | None, arc_eps: float) -> ArcLengthTable:
+    if not isinstance(spline, DoubleSpline):
+        raise InputError(f"toolpath must be a DoubleSpline, got {type(spline).__name__}")
     if table is None:
-        table = arc_length(spline.tool_tip, arc_eps)
-    return spline, table
+        return arc_length(spline.tool_tip, arc_eps)
+    if not isinstance(table, ArcLengthTable):
+        raise InputError(f"the arc-length table must be an ArcLengthTable or None, got {type(table).__name__}")
+    return table
 
 
 def _grid(S: float, step: float | None, points: int | None, min_points: int = MIN_POINTS) -> np.ndarray:
@@ -230,26 +230,28 @@ def straight_limits(lines, lengths, V_max, kinematics, axes: AxisLimits, limits:
     return out
 
 
-def toolpath_constraint_curve(toolpath, machine, limits: FeedLimits, *, step: float | None = None,
-                              points: int | None = None, branch: str = "auto", arc_eps: float = 1e-10,
-                              refine_ratio: float = REFINE_RATIO, min_step: float = MIN_STEP) -> ConstraintCurve:
-    """The constraint curve of ``toolpath`` on ``machine`` (a core.machine.Machine); see
-    :func:`path_limits` for the grid. branch: the A/C branch rule of the kinematics. arc_eps:
-    arc-length tolerance if the toolpath carries no table.
+def toolpath_constraint_curve(spline: DoubleSpline, table: ArcLengthTable | None, machine, limits: FeedLimits, *,
+                              step: float | None = None, points: int | None = None, branch: str = "auto",
+                              arc_eps: float = 1e-10, refine_ratio: float = REFINE_RATIO,
+                              min_step: float = MIN_STEP) -> ConstraintCurve:
+    """The constraint curve of the toolpath ``spline`` with its (u, s) ``table`` on ``machine``
+    (a core.machine.Machine); see :func:`path_limits` for the grid. branch: the A/C branch rule of
+    the kinematics. arc_eps: arc-length tolerance of the table computed when ``table`` is None.
     Raises LimitError if the path leaves a stroke or A_max / J_max exceed a linear axis' limit.
     """
-    spline, table = _spline_and_table(toolpath, arc_eps)
+    table = _checked_table(spline, table, arc_eps)
     return path_limits(spline, table, kinematics_for(machine), AxisLimits.from_machine(machine), limits, step=step,
                        points=points, branch=branch, refine_ratio=refine_ratio, min_step=min_step).curve
 
 
-def schedule_toolpath(toolpath, machine, limits: FeedLimits, *, profile: str = "limited-jerk",
-                      level_ratio=None, step: float | None = None, points: int | None = None,
-                      branch: str = "auto", arc_eps: float = 1e-10) -> ScheduleResult:
-    """Constraint curve and feed plan of a toolpath in one call; ``compute_time`` covers both."""
+def schedule_toolpath(spline: DoubleSpline, table: ArcLengthTable | None, machine, limits: FeedLimits, *,
+                      profile: str = "limited-jerk", level_ratio=None, step: float | None = None,
+                      points: int | None = None, branch: str = "auto", arc_eps: float = 1e-10) -> ScheduleResult:
+    """Constraint curve and feed plan of a toolpath (``spline`` with its ``table``, as for
+    :func:`toolpath_constraint_curve`) in one call; ``compute_time`` covers both."""
     started = time.perf_counter()
     scheduler = FeedScheduler(profile=profile, level_ratio=level_ratio)
-    curve = toolpath_constraint_curve(toolpath, machine, limits, step=step, points=points, branch=branch,
+    curve = toolpath_constraint_curve(spline, table, machine, limits, step=step, points=points, branch=branch,
                                       arc_eps=arc_eps)
     result = scheduler.plan(curve)
     return dataclasses.replace(result, compute_time=time.perf_counter() - started)

@@ -4,7 +4,8 @@
 parameters (Eq. 3.31-3.32), knot_vector (Eq. 3.33-3.35), start_constraints (Eq. 3.20-3.22),
 constraints (Eq. 3.42-3.43), objectives (Eq. 3.38, 3.61, 3.65), kkt (Eq. 3.44-3.46),
 lower_spline / upper_spline (Eq. 3.47, 3.54), parameter_correction (Eq. 3.48-3.53), chord_error
-(Eq. 3.55-3.59), tolerance_loop (Fig. 3.9), result, fit, document.
+(Eq. 3.55-3.59), tolerance_loop (Fig. 3.9), result, fit. The toolpath document of a result is
+io's business (:func:`nurbs_cnc.io.toolpath_document.from_fit`).
 """
 from __future__ import annotations
 

@@ -3,7 +3,7 @@
     from nurbs_cnc.core.fitting import FitOptions, fit_toolpath
     result = fit_toolpath(cl, FitOptions(tol_position=0.02, tol_orientation=1e-3))
     if result.ok:
-        doc = result.to_document()            # versioned JSON toolpath document
+        doc = toolpath_document.from_fit(result)   # nurbs_cnc.io: the versioned JSON document
     result.report.control_points, result.report.max_error, result.report.history
 
 ``cl`` is a CLData (``positions`` (M + 1, 3) mm, ``tool_axes`` (M + 1, 3) or None), a

@@ -138,9 +138,3 @@ class FitResult:
         if not self.ok:
             raise ConvergenceError(self.report.message, best=self)
         return self
-
-    def to_document(self, **options):
-        """The toolpath document (see :func:`nurbs_cnc.core.fitting.document.build_document`)."""
-        from nurbs_cnc.core.fitting.document import build_document
-
-        return build_document(self, **options)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from nurbs_cnc.core.geometry.arclength_inverse import arc_length_inverse
 from nurbs_cnc.core.interpolation.fcp import FcpStepper, FeedCorrectionPolynomial
-from nurbs_cnc.core.interpolation.fcp_fit import attach_feed_correction, fit_feed_correction
+from nurbs_cnc.core.interpolation.fcp_fit import fit_feed_correction
 from nurbs_cnc.core.interpolation.fluctuation import FeedFluctuation, feed_fluctuation
 from nurbs_cnc.core.interpolation.interpolator import (
     METHODS,
@@ -33,7 +33,6 @@ __all__ = [
     "NaturalInterpolation",
     "TaylorStepper",
     "arc_length_inverse",
-    "attach_feed_correction",
     "displacement_from_feed",
     "feed_fluctuation",
     "fit_feed_correction",

@@ -28,15 +28,13 @@ Eq. 4.18 has no root there, and the minimum test needs no threshold on imaginary
 """
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import scipy.linalg
 
 from nurbs_cnc.core.errors import ConvergenceError, InputError
 from nurbs_cnc.core.interpolation.fcp import N_COEFFICIENTS, ORDER, FeedCorrectionPolynomial
 
-__all__ = ["MIN_SEGMENT_POINTS", "attach_feed_correction", "boundary_slopes", "constraint_matrix",
+__all__ = ["MIN_SEGMENT_POINTS", "boundary_slopes", "constraint_matrix",
            "fit_feed_correction", "fit_segment", "is_monotone"]
 
 # A run is halved only while both halves keep at least as many table points as the polynomial
@@ -232,25 +230,3 @@ def fit_feed_correction(curve, arc_table, eps_mse: float = 1e-12) -> FeedCorrect
             f"Loosen eps_MSE or regenerate the arc-length table with a tighter eps_S.", best=fcp)
     return fcp
 
-
-def attach_feed_correction(document, eps_mse: float = 1e-12, *, arc_length_eps: float | None = None,
-                           keep_existing: bool = False):
-    """A copy of a toolpath document with its ``feed_correction`` section fitted (one call).
-
-    ``document`` is a :class:`~nurbs_cnc.io.toolpath_document.ToolpathDocument` (any frozen
-    dataclass with ``spline()``, ``arc_length``, ``feed_correction`` and ``with_arc_length`` works).
-    Its arc-length table must be present unless ``arc_length_eps`` is given, in which case a missing
-    table is computed at that eps_S first (the thesis uses eps_S = eps_MSE = 1e-12).
-    ``keep_existing``: leave a document that already has a feed_correction section as it is.
-    """
-    if keep_existing and getattr(document, "feed_correction", None) is not None:
-        return document
-    table = getattr(document, "arc_length", None)
-    if table is None and arc_length_eps is not None:
-        document = document.with_arc_length(arc_length_eps)
-        table = document.arc_length
-    if table is None:
-        raise InputError("the toolpath document has no arc_length table (u_i, s_i) to fit the feed correction "
-                         "polynomial to; add it first (ToolpathDocument.with_arc_length(eps))")
-    fcp = fit_feed_correction(document.spline().tool_tip, table, eps_mse)
-    return dataclasses.replace(document, feed_correction=fcp.to_dict())

@@ -1,7 +1,7 @@
 """One interface for every real-time interpolation method (thesis Sec. 4.2, Fig. 4.1).
 
     interpolator = Interpolator(toolpath, arc_table, "fcp", fcp=fcp)   # DoubleSpline or NurbsCurve
-    interpolator = Interpolator.from_document(document, "fcp")           # a ToolpathDocument
+    # of a toolpath document: nurbs_cnc.pipeline.program.interpolator_of(document, "fcp")
     result = interpolator.interpolate(s)          # s(k), mm; or feed=V(k), Ts=...
     result.u, result.position, result.orientation, result.status
 
@@ -191,26 +191,6 @@ class Interpolator:
             self.fcp = fcp
         self._natural = NaturalInterpolation(self.domain, self.length)
         self.stepper()  # validates the method's own inputs (e.g. the knot-span table) up front
-
-    @classmethod
-    def from_document(cls, document, method: str = "fcp", *, eps_mse: float | None = None,
-                      taylor_order: int = 2) -> "Interpolator":
-        """Interpolator of a toolpath document (``ToolpathDocument``).
-
-        For ``fcp`` the document's ``feed_correction`` section is used unless ``eps_mse`` asks for
-        a new fit. Raises InputError when the document carries no arc-length table.
-        """
-        table = getattr(document, "arc_length", None)
-        if table is None:
-            raise InputError("the toolpath document has no arc_length table (u_i, s_i); add it before "
-                             "interpolating (ToolpathDocument.with_arc_length(eps))")
-        fcp = None
-        if method == "fcp" and eps_mse is None:
-            section = getattr(document, "feed_correction", None)
-            if section is None:
-                raise InputError("the toolpath document has no feed_correction section; pass eps_mse to fit one")
-            fcp = FeedCorrectionPolynomial.from_dict(section)
-        return cls(document.spline(), table, method, fcp=fcp, eps_mse=eps_mse, taylor_order=taylor_order)
 
     # -- per step -----------------------------------------------------------------------------
     def stepper(self):

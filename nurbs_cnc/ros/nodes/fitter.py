@@ -114,14 +114,14 @@ class Fitter(Node):
 
     def _fit_program(self, program: str):
         from nurbs_cnc.pipeline.inputs import load_toolpath
-        from nurbs_cnc.pipeline.program import attach_feed_correction
+        from nurbs_cnc.pipeline.program import prepare_toolpath
 
         if not program:
             raise NurbsCncError("parameter 'program' is empty: set it to a CL file, toolpath JSON or example name")
         eps = self.get_parameter("eps_mse").value
         document = load_toolpath(program, fcp_eps=eps, machine=self.get_parameter("machine").value,
                                  options=self._options(program))
-        return attach_feed_correction(document, eps)
+        return prepare_toolpath(document, eps)
 
     def _publish(self, document) -> dict:
         self.toolpath_pub.publish(String(data=document.to_json()))
@@ -162,7 +162,7 @@ class Fitter(Node):
 
     def _on_cl_path(self, msg: Path) -> None:
         from nurbs_cnc.pipeline.inputs import fit_cl
-        from nurbs_cnc.pipeline.program import attach_feed_correction
+        from nurbs_cnc.pipeline.program import prepare_toolpath
 
         try:
             poses = [convert.pose_arrays(p.pose) for p in msg.poses]
@@ -171,7 +171,7 @@ class Fitter(Node):
             positions = np.array([p for p, _ in poses])
             axes = np.array([a for _, a in poses])
             eps = self.get_parameter("eps_mse").value
-            document = attach_feed_correction(
+            document = prepare_toolpath(
                 fit_cl((positions, axes), fcp_eps=eps, source="cl_path", options=self._options()), eps)
             self._publish(document)
         except (NurbsCncError, ValueError) as error:

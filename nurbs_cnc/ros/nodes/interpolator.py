@@ -176,7 +176,7 @@ class Interpolator(Node):
         import threading
 
         from nurbs_cnc.core.feed import FeedLimits
-        from nurbs_cnc.core.feed.schedule import toolpath_constraint_curve
+        from nurbs_cnc.pipeline.program import feed_constraint_curve
 
         if self.curve is not None:
             return
@@ -184,8 +184,8 @@ class Interpolator(Node):
         limits["scales"] = tuple(limits.get("scales", (1.0,)))
 
         def compute():
-            self.curve = toolpath_constraint_curve(self.toolpath, self.machine, FeedLimits(**limits),
-                                                   branch=self.get_parameter("branch").value)
+            self.curve = feed_constraint_curve(self.toolpath, self.machine, FeedLimits(**limits),
+                                               branch=self.get_parameter("branch").value)
 
         threading.Thread(target=compute, name="constraint-curve", daemon=True).start()
 

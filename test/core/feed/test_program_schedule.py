@@ -206,7 +206,7 @@ def test_one_segment_program_is_schedule_toolpath(xy):
     prog = Program.single(spline, table)
     limits = FeedLimits(V_max=200.0, A_max=A, J_max=J, chord_error=1e-3, k_star=2.0)
     ours = schedule_program(prog, xy, limits, min_points=MIN_POINTS)
-    single = schedule_toolpath(document, xy, limits)
+    single = schedule_toolpath(document.spline(), document.arc_length, xy, limits)
     assert ours.duration == pytest.approx(single.duration, rel=1e-12)
     np.testing.assert_array_equal(ours.curve.s, single.curve.s)
 

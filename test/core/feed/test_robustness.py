@@ -146,7 +146,7 @@ def test_random_toolpaths_never_raise_and_keep_the_limits(kind, seed):
     spline, table, name = random_path(rng, kind)
     machine = load_machine(name)
     limits = random_limits(rng, machine, kind)
-    result = schedule_toolpath(spline, machine, limits)
+    result = schedule_toolpath(spline, None, machine, limits)
     check_planned(result)
     Ts = machine.sample_time
     _, s = result.profile.sample(Ts)
@@ -170,12 +170,12 @@ def test_ladder_extends_itself_near_the_singularity():
     spline, table, name = circling_axis(length=10.0, tilt=0.1, turns=2.0)     # |dC/ds| ~ 1.3 rad/mm
     machine = load_machine(name)
     limits = FeedLimits(V_max=200.0, A_max=1000.0, J_max=1.0e4)
-    curve = toolpath_constraint_curve(spline, machine, limits)
+    curve = toolpath_constraint_curve(spline, None, machine, limits)
     assert len(curve.scales) > len(DEFAULT_SCALES)
     assert curve.scales[: len(DEFAULT_SCALES) - 1] == DEFAULT_SCALES[:-1] and curve.scales[-1] == 0.0
     extra = curve.scales[len(DEFAULT_SCALES) - 1:-1]
     assert np.allclose(np.diff(np.log(extra)), np.log(0.5))
-    result = schedule_toolpath(spline, machine, limits)
+    result = schedule_toolpath(spline, None, machine, limits)
     check_planned(result)
     assert min(seg.A for seg in result.profile.segments if seg.kind != "cruise") < 0.05 * limits.A_max
     _, s = result.profile.sample(machine.sample_time)
@@ -185,7 +185,7 @@ def test_ladder_extends_itself_near_the_singularity():
     # Without the extension the planner says where and which option helps, without a traceback.
     fixed = FeedLimits(V_max=200.0, A_max=1000.0, J_max=1.0e4, auto_scales=False)
     with pytest.raises(InputError, match=r"at s = [0-9.]+ mm; let the ladder extend itself \(FeedLimits auto_scales"):
-        schedule_toolpath(spline, machine, fixed)
+        schedule_toolpath(spline, None, machine, fixed)
 
 
 def test_scale_bound_and_extension_by_hand():

@@ -73,7 +73,7 @@ def spiral():
 def test_spiral_beats_thesis_time_within_every_drive_limit(spiral, shape):
     document, machine = spiral
     limits = FeedLimits(V_max=250.0, A_max=1000.0, J_max=1.0e4, Ts=machine.sample_time)   # Table 4.4 machine
-    result = schedule_toolpath(document, machine, limits, profile=shape)
+    result = schedule_toolpath(document.spline(), document.arc_length, machine, limits, profile=shape)
     check_planned(result)
     assert result.profile.length == pytest.approx(273.878, abs=0.01)       # seed_cases length_note
     assert result.duration <= SPIRAL["duration_s"]
@@ -92,8 +92,9 @@ def test_spiral_constraint_curve_is_the_thesis_one_at_scale_1(spiral):
     """With only the thesis' scale, the curve is Eq. 4.76-4.77 with A_max, J_max and is zero where
     the drives cannot follow them."""
     document, machine = spiral
-    thesis = toolpath_constraint_curve(document, machine, FeedLimits(250.0, 1000.0, 1e4, scales=(1.0,)))
-    ladder = toolpath_constraint_curve(document, machine, FeedLimits(250.0, 1000.0, 1e4))
+    spline, table = document.spline(), document.arc_length
+    thesis = toolpath_constraint_curve(spline, table, machine, FeedLimits(250.0, 1000.0, 1e4, scales=(1.0,)))
+    ladder = toolpath_constraint_curve(spline, table, machine, FeedLimits(250.0, 1000.0, 1e4))
     common, i, k = np.intersect1d(thesis.s, ladder.s, return_indices=True)
     assert common.size > 0.5 * thesis.s.size
     np.testing.assert_array_equal(thesis.ladder[0][i], ladder.ladder[0][k])
@@ -138,7 +139,8 @@ def fan_schedules():
 
     document, machine = fan_toolpath.document(), load_machine("xy_table")
     runs = {"ladder": FAN_LIMITS, "thesis": dataclasses.replace(FAN_LIMITS, scales=(1.0,))}
-    return document, machine, {name: schedule_toolpath(document, machine, limits) for name, limits in runs.items()}
+    spline, table = document.spline(), document.arc_length
+    return document, machine, {name: schedule_toolpath(spline, table, machine, limits) for name, limits in runs.items()}
 
 
 def feed_at(profile, s_query, Ts: float = 1e-3) -> np.ndarray:
@@ -198,7 +200,7 @@ def test_xy_extreme_knot_curve():
     document = build("extreme_knot")
     machine = load_machine("xy_table")
     limits = FeedLimits(V_max=200.0, A_max=4905.0, J_max=5.0e4, chord_error=1e-3, Ts=1e-3, k_star=2.0)
-    result = schedule_toolpath(document, machine, limits)
+    result = schedule_toolpath(document.spline(), document.arc_length, machine, limits)
     check_planned(result)
     assert result.status is ScheduleStatus.OK
     _, v, a, j = axis_references(document, machine, result.profile, 1e-3)

@@ -7,8 +7,7 @@ import pytest
 
 from nurbs_cnc.cli.main import main
 from nurbs_cnc.core.geometry.double_spline import DoubleSpline
-from nurbs_cnc.core.interpolation import attach_feed_correction
-from nurbs_cnc.io.toolpath_document import ToolpathDocument
+from nurbs_cnc.io.toolpath_document import ToolpathDocument, attach_feed_correction
 
 SPIRAL_FLAGS = ["--feed", "84", "--amax", "1000", "--jmax", "1e4"]
 

@@ -13,7 +13,6 @@ from nurbs_cnc.core.interpolation import (
     METHODS,
     InterpolationStatus,
     Interpolator,
-    attach_feed_correction,
     displacement_from_feed,
     fit_feed_correction,
 )
@@ -106,22 +105,25 @@ def test_tool_pose_of_a_double_spline(spiral_toolpath):
     assert Interpolator(tip, table, "natural").interpolate(s).orientation is None
 
 
-def test_from_document_uses_the_feed_correction_section(spiral_toolpath):
-    from nurbs_cnc.io.toolpath_document import ToolpathDocument
+def test_interpolator_of_a_document_uses_the_feed_correction_section(spiral_toolpath):
+    """The document side (io's attach_feed_correction, pipeline's interpolator_of) over the core
+    Interpolator: the same u(s) as the FCP fitted directly to the table."""
+    from nurbs_cnc.io.toolpath_document import ToolpathDocument, attach_feed_correction
+    from nurbs_cnc.pipeline.program import interpolator_of
 
     tip, table = spiral_toolpath
     document = ToolpathDocument.from_spline(DoubleSpline(tip), source="spiral", arc_length=table)
     with pytest.raises(InputError, match="no feed_correction section"):
-        Interpolator.from_document(document, "fcp")
+        interpolator_of(document, "fcp")
     fitted = ToolpathDocument.from_json(attach_feed_correction(document, 1e-12).to_json())
-    interpolator = Interpolator.from_document(fitted, "fcp")
+    interpolator = interpolator_of(fitted, "fcp")
     direct = fit_feed_correction(tip, table, 1e-12)
     s = np.linspace(0, table.length, 777)
     assert interpolator.fcp.n_segments == direct.n_segments
     assert np.array_equal(interpolator.parameters(s), direct(s))
     bare = ToolpathDocument.from_spline(DoubleSpline(tip), source="spiral")
     with pytest.raises(InputError, match="no arc_length table"):
-        Interpolator.from_document(bare, "natural")
+        interpolator_of(bare, "natural")
     with pytest.raises(InputError, match="no arc_length table"):
         attach_feed_correction(bare)
     computed = attach_feed_correction(bare, 1e-12, arc_length_eps=table.eps)
