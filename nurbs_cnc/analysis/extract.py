@@ -7,8 +7,8 @@ axis_effort (sensor_msgs/JointState, name = [axis], stamp = the answered step), 
 (encoder positions, stamp t_k), the latched std_msgs/String documents (toolpath, feed_profile,
 run_state, told apart by their content) and /diagnostics.
 
-Messages are deserialized with ``rclpy.serialization`` (no rclpy.init: nothing joins a ROS
-graph). Samples are placed by their stamps, k = t / Ts exactly (integer nanoseconds); the run is
+Messages are decoded from their CDR bytes by :mod:`nurbs_cnc.bag.cdr` (no rclpy: a run report
+needs no ROS installation), in batches where thousands share a layout. Samples are placed by their stamps, k = t / Ts exactly (integer nanoseconds); the run is
 the contiguous block of samples that every stream holds. The actual axis positions are the
 inverse kinematics of tool_state (the forward kinematics of the true axes), checked against the
 encoders to within their resolution; without tool_state, the encoders themselves.
@@ -16,16 +16,16 @@ encoders to within their resolution; without tool_state, the encoders themselves
 from __future__ import annotations
 
 import dataclasses
-import importlib
 import json
 import math
-import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from nurbs_cnc.analysis.data import Coverage, DiagnosticEvent, RunData
+from nurbs_cnc.bag import cdr
+from nurbs_cnc.bag.reader import BagReader
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.core.kinematics import kinematics_for, kinematics_for_path
 from nurbs_cnc.core.kinematics.quaternion import axis_from_quaternion
@@ -44,7 +44,7 @@ ROLES = {
 }
 REQUIRED = ("tool_reference", "axis_reference", "joint_states")
 DOCUMENT_TYPE = "std_msgs/msg/String"
-NS = 1_000_000_000
+NS = cdr.NANOSECONDS
 
 
 @dataclass
@@ -83,11 +83,6 @@ class BagRun:
         return (-math.inf if low is None else low), (math.inf if high is None else high)
 
 
-def _message_class(type_name: str):
-    package, kind, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{package}.{kind}"), name)
-
-
 def resolve_topics(topics: dict, namespace: str | None = None) -> dict[str, str]:
     """role -> topic name. With ``namespace`` the topics are ``{namespace}/{role}``
     (diagnostics also ``/diagnostics``); without, the one topic of the right type whose name ends
@@ -113,10 +108,6 @@ def resolve_topics(topics: dict, namespace: str | None = None) -> dict[str, str]
 
 def _read(path, namespace: str | None) -> tuple[BagRun, dict]:
     """The run's messages: role -> [(serialized bytes, send time ns)], documents parsed."""
-    from rclpy.serialization import deserialize_message
-
-    from nurbs_cnc.bag.reader import BagReader
-
     reader = BagReader(path)
     roles = resolve_topics(reader.topics, namespace)
     documents = [n for n, t in reader.topics.items() if t.type == DOCUMENT_TYPE]
@@ -125,7 +116,6 @@ def _read(path, namespace: str | None) -> tuple[BagRun, dict]:
                  bytes_read=None if scan is None else scan.valid_bytes,
                  file_bytes=reader.mcap_path.stat().st_size)
     role_of = {topic: role for role, topic in roles.items()}
-    string = _message_class(DOCUMENT_TYPE)
     raw = {role: [] for role in roles}
     for message in reader.messages(topics=list(roles.values()) + documents):
         role = role_of.get(message.topic)
@@ -133,7 +123,7 @@ def _read(path, namespace: str | None) -> tuple[BagRun, dict]:
         # starved recorder) still falls into its own cycle; the log time where a bag has none
         sent = message.publish_time_ns or message.log_time_ns
         if role is None:
-            _document(run, deserialize_message(message.data, string).data, message.topic, sent)
+            _document(run, _decoded(cdr.read_string, message.data, message.topic), message.topic, sent)
         else:
             raw[role].append((message.data, sent))
     return run, raw
@@ -154,8 +144,12 @@ def _document(run: BagRun, text: str, topic: str, log_time_ns: int) -> None:
         run.run_state_times.append(log_time_ns)
 
 
-def _stamp_ns(stamp) -> int:
-    return stamp.sec * NS + stamp.nanosec
+def _decoded(reader, data: bytes, topic: str):
+    """One message through a :mod:`nurbs_cnc.bag.cdr` reader; its error names the topic."""
+    try:
+        return reader(data)
+    except InputError as error:
+        raise InputError(f"{topic}: a message does not decode: {error}") from None
 
 
 class _Stream:
@@ -204,19 +198,13 @@ def _axis_index(names, axes: tuple[str, ...], topic: str) -> list[int]:
 
 def _poses(items, topic: str, ts_ns: int) -> _Stream:
     """tool pose stream: rows (x, y, z, unit tool axis) per k, from PoseStamped bytes."""
-    from rclpy.serialization import deserialize_message
-
-    from nurbs_cnc.analysis.cdr import decode_poses
-
     datas = [d for d, _ in items]
-    batch = decode_poses(datas)
+    batch = cdr.decode_poses(datas)
     stamps, values = list(batch.stamp_ns), [batch.values] if batch.index.size else []
-    cls = _message_class(ROLES["tool_reference"])
     for i in batch.fallback:
-        msg = deserialize_message(datas[i], cls)
-        p, o = msg.pose.position, msg.pose.orientation
-        stamps.append(_stamp_ns(msg.header.stamp))
-        values.append(np.array([[p.x, p.y, p.z, o.x, o.y, o.z, o.w]]))
+        stamp, _, pose = _decoded(cdr.read_pose_stamped, datas[i], topic)
+        stamps.append(stamp)
+        values.append(np.array([pose]))
     values = np.vstack(values) if values else np.empty((0, 7))
     # the core's conversion, elementwise on arrays: the same bits as the nodes' per-sample floats
     axis = np.column_stack(axis_from_quaternion(values[:, 3], values[:, 4], values[:, 5], values[:, 6]))
@@ -227,12 +215,8 @@ def _poses(items, topic: str, ts_ns: int) -> _Stream:
 def _joint_groups(items, topic: str):
     """JointState bytes -> [(positions in items, stamps ns, names, position, velocity, effort)],
     one group per set of joint names (arrays (n, len)); messages off the fast path one by one."""
-    from rclpy.serialization import deserialize_message
-
-    from nurbs_cnc.analysis.cdr import decode_joint_states
-
     datas = [d for d, _ in items]
-    batch = decode_joint_states(datas)
+    batch = cdr.decode_joint_states(datas)
     groups = []
     if batch.index.size:
         names = np.array(["\x00".join(n) for n in batch.names])
@@ -240,13 +224,10 @@ def _joint_groups(items, topic: str):
             sel = np.flatnonzero(names == key)
             groups.append((batch.index[sel], batch.stamp_ns[sel], batch.names[sel[0]], batch.field(0)[sel],
                            batch.field(1)[sel], batch.field(2)[sel]))
-    cls = _message_class(ROLES["joint_states"])
     for i in batch.fallback:
-        msg = deserialize_message(datas[i], cls)
-        groups.append((np.array([i]), np.array([_stamp_ns(msg.header.stamp)]), tuple(msg.name),
-                       np.array([msg.position], dtype=float).reshape(1, -1),
-                       np.array([msg.velocity], dtype=float).reshape(1, -1),
-                       np.array([msg.effort], dtype=float).reshape(1, -1)))
+        msg = _decoded(cdr.read_joint_state, datas[i], topic)
+        groups.append((np.array([i]), np.array([msg.stamp_ns]), msg.names,
+                       *(np.array(a, dtype=float).reshape(1, -1) for a in (msg.position, msg.velocity, msg.effort))))
     return groups
 
 
@@ -293,22 +274,9 @@ def _axis_efforts(items, topic: str, axes, ts_ns: int) -> _Stream:
 
 def _axis_references(items, topic: str, axes, ts_ns: int) -> _Stream:
     """JointTrajectory points -> rows (q, v, a) per k: k = (stamp + time_from_start) / Ts."""
-    from rclpy.serialization import deserialize_message
-
-    from nurbs_cnc.analysis.cdr import Trajectory, decode_trajectory
-
-    cls = _message_class(ROLES["axis_reference"])
     k_all, rows = [], []
     for data, _ in items:
-        try:
-            traj = decode_trajectory(data)
-        except (ValueError, struct.error, UnicodeDecodeError):
-            msg = deserialize_message(data, cls)
-            points = msg.points
-            traj = Trajectory(_stamp_ns(msg.header.stamp), tuple(msg.joint_names),
-                              *(np.array([getattr(p, f) for p in points], dtype=float).reshape(len(points), -1)
-                                for f in ("positions", "velocities", "accelerations")),
-                              np.array([_stamp_ns(p.time_from_start) for p in points], dtype=np.int64))
+        traj = _decoded(cdr.read_trajectory, data, topic)
         if not traj.time_from_start_ns.size:
             continue
         index = _axis_index(traj.names, axes, topic)
@@ -325,7 +293,7 @@ def _axis_references(items, topic: str, axes, ts_ns: int) -> _Stream:
 
 
 def _streams(raw: dict, topics: dict, machine: Machine) -> dict[str, _Stream]:
-    ts_ns = int(round(machine.sample_time * NS))
+    ts_ns = cdr.sample_period_ns(machine.sample_time)
     axes = machine.axis_names
     out = {role: _poses(raw[role], topics[role], ts_ns) for role in ("tool_reference", "tool_state") if role in raw}
     out["axis_reference"] = _axis_references(raw["axis_reference"], topics["axis_reference"], axes, ts_ns)
@@ -400,17 +368,10 @@ def _expected(run: BagRun, feed, ts: float) -> tuple[int | None, bool]:
 
 
 def _diagnostics(raw) -> tuple[DiagnosticEvent, ...]:
-    from rclpy.serialization import deserialize_message
-
-    cls = _message_class(ROLES["diagnostics"])
     events = []
     for data, _ in raw or ():
-        msg = deserialize_message(data, cls)
-        t = _stamp_ns(msg.header.stamp) / NS
-        for status in msg.status:
-            level = status.level if isinstance(status.level, int) else int.from_bytes(status.level, "little")
-            events.append(DiagnosticEvent(t, level, status.name, status.message,
-                                          {kv.key: kv.value for kv in status.values}))
+        stamp, statuses = _decoded(cdr.read_diagnostics, data, "/diagnostics")
+        events.extend(DiagnosticEvent(stamp / NS, s.level, s.name, s.message, s.values) for s in statuses)
     return tuple(events)
 
 

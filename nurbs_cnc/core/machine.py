@@ -18,6 +18,8 @@ from nurbs_cnc.core.checks import positive_number
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.resources import config_path
 
+DEFAULT_SAMPLE_TIME = 1e-3      # Ts [s] where none is given: the thesis' 1 kHz interpolation (Tables 4.1-4.4)
+
 KINEMATIC_TYPES = ("xy_table", "table_tilting_ac")
 AXIS_ORDER = {"xy_table": ("x", "y"), "table_tilting_ac": ("x", "y", "z", "a", "c")}
 # Kinematic offsets a machine type takes [mm] (see nurbs_cnc.core.kinematics); missing ones are zero.
@@ -129,7 +131,7 @@ def machine_from_mapping(raw: Mapping[str, Any], source: str = "<mapping>") -> M
     return Machine(
         name=str(raw.get("name") or Path(source).stem),
         kinematics=kinematics,
-        sample_time=positive_number(raw.get("sample_time_s", 0.001), f"{source}: sample_time_s"),
+        sample_time=positive_number(raw.get("sample_time_s", DEFAULT_SAMPLE_TIME), f"{source}: sample_time_s"),
         axes=axes,
         offsets=offsets,
         plant=dict(raw.get("plant") or {}),

@@ -4,15 +4,19 @@ the same conversions) maps them identically.
 Conventions of the interface contract:
 * a tool pose is a ``geometry_msgs/Pose`` whose position is the tool tip [mm] and whose
   orientation's z-axis is the unit tool axis (the minimal rotation taking z to the axis);
-* a sample time t_k = k * Ts is carried in ``header.stamp``; :func:`step_index` inverts it.
+* a sample time t_k = k * Ts is carried in ``header.stamp``; :func:`step_index` inverts it
+  (the integer-nanosecond arithmetic is :mod:`nurbs_cnc.bag.cdr`'s, which the nodes' raw
+  messages use directly).
 """
 from __future__ import annotations
 
-from builtin_interfaces.msg import Time
+import numpy as np
+from builtin_interfaces.msg import Duration, Time
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from nurbs_cnc.bag import cdr
+from nurbs_cnc.bag.cdr import NANOSECONDS
 from nurbs_cnc.core.kinematics.quaternion import axis_from_quaternion, quaternion_from_axis
-
-NANOSECONDS = 1_000_000_000
 
 
 def stamp(t_ns: int) -> Time:
@@ -29,12 +33,9 @@ def sample_time_ns(k: int, sample_time_ns: int) -> int:
 
 
 def step_index(time_msg, sample_time_ns: int) -> int:
-    """The sample index k of a stamp t_k = k Ts (exact: stamps are integer nanoseconds)."""
-    t = stamp_ns(time_msg)
-    k, rest = divmod(t, sample_time_ns)
-    if rest:
-        raise ValueError(f"stamp {t} ns is not a multiple of the sample time {sample_time_ns} ns")
-    return k
+    """The sample index k of a stamp t_k = k Ts (exact: stamps are integer nanoseconds);
+    InputError (a ValueError) for a stamp between two samples."""
+    return cdr.step_index(stamp_ns(time_msg), sample_time_ns)
 
 
 def set_pose(pose, position, axis) -> None:
@@ -49,3 +50,18 @@ def pose_arrays(pose) -> tuple[tuple[float, float, float], tuple[float, float, f
     """(position, unit tool axis) of a ``geometry_msgs/Pose``."""
     p, o = pose.position, pose.orientation
     return (p.x, p.y, p.z), axis_from_quaternion(o.x, o.y, o.z, o.w)
+
+
+def trajectory_message(names, k0_ns: int, ts_ns: int, position, velocity, acceleration,
+                       frame_id: str = "") -> JointTrajectory:
+    """A block of (n, m) axis arrays as a JointTrajectory message object, point i at
+    time_from_start = i ``ts_ns`` (what :class:`nurbs_cnc.bag.cdr.JointTrajectoryLayout` writes)."""
+    msg = JointTrajectory(joint_names=list(names))
+    msg.header.frame_id = frame_id
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k0_ns, NANOSECONDS)
+    rows = zip(np.asarray(position).tolist(), np.asarray(velocity).tolist(), np.asarray(acceleration).tolist())
+    for i, (q, v, a) in enumerate(rows):
+        sec, nanosec = cdr.step_stamp(i, ts_ns)
+        msg.points.append(JointTrajectoryPoint(positions=q, velocities=v, accelerations=a,
+                                               time_from_start=Duration(sec=sec, nanosec=nanosec)))
+    return msg

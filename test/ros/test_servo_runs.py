@@ -54,7 +54,7 @@ def _run_data(seed, n=150):
 
 def _blocks(q, v, a):
     """axis_reference as inverse_kinematics sends it: 99 points, then 100 per block."""
-    from nurbs_cnc.ros.nodes.wire import JointTrajectoryLayout
+    from nurbs_cnc.bag.cdr import JointTrajectoryLayout
 
     out, k0 = [], 0
     for k1 in list(range(99, q.shape[0], 100)) + [q.shape[0]]:
@@ -73,7 +73,7 @@ def _state(node_name, state, run):
 
 
 def _joint(k, measured):
-    from nurbs_cnc.ros.nodes.wire import JointStateLayout
+    from nurbs_cnc.bag.cdr import JointStateLayout
 
     layout = JointStateLayout(AXES)
     sec, nsec = divmod(k * TS_NS, 1_000_000_000)

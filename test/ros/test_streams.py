@@ -28,7 +28,7 @@ def _record_late(tmp_path, offer, count=30):
 
     from nurbs_cnc.bag.writer import BagWriter
     from nurbs_cnc.ros.nodes.bag_recorder import BagRecorder, RecorderOptions
-    from nurbs_cnc.ros.nodes.wire import JointStateLayout
+    from nurbs_cnc.bag.cdr import JointStateLayout
 
     source_ctx, recorder_ctx = _context(), _context()
     try:

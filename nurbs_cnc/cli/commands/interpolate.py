@@ -12,6 +12,8 @@ import argparse
 import json
 import math
 
+from nurbs_cnc.core.machine import DEFAULT_SAMPLE_TIME
+
 METHOD_CHOICES = ("natural", "taylor1", "taylor2", "taylor-knots", "fcp", "all")
 DEFAULT_EPS_MSE = 1e-12
 
@@ -32,7 +34,7 @@ def register(subparsers) -> None:
     parser.add_argument("--feed", type=float, default=50.0, help="commanded feed, mm/s")
     parser.add_argument("--amax", type=float, default=4905.0, help="tangential acceleration limit, mm/s^2")
     parser.add_argument("--jmax", type=float, default=5.0e4, help="tangential jerk limit, mm/s^3")
-    parser.add_argument("--ts", type=float, default=1e-3, help="interpolation period Ts, s")
+    parser.add_argument("--ts", type=float, default=DEFAULT_SAMPLE_TIME, help="interpolation period Ts, s")
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
     parser.set_defaults(func=run)
 
@@ -57,7 +59,7 @@ def _per_step_time(stepper, s) -> float:
     return (time.perf_counter() - started) / len(values)
 
 
-def evaluate(document, methods, *, eps_mse=None, feed=50.0, amax=4905.0, jmax=5.0e4, Ts=1e-3) -> dict:
+def evaluate(document, methods, *, eps_mse=None, feed=50.0, amax=4905.0, jmax=5.0e4, Ts=DEFAULT_SAMPLE_TIME) -> dict:
     """The report ``interpolate`` prints, as a JSON-ready mapping."""
     import time
 

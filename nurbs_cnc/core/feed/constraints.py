@@ -43,6 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from nurbs_cnc.core.errors import InputError, LimitError
+from nurbs_cnc.core.machine import DEFAULT_SAMPLE_TIME
 
 CONSTRAINTS = ("feed", "velocity", "acceleration", "jerk", "curvature", "chord")
 DRIVE_CONSTRAINTS = ("velocity", "acceleration", "jerk")
@@ -101,7 +102,7 @@ class FeedLimits:
     A_max: float
     J_max: float
     chord_error: float | None = None
-    Ts: float = 0.001
+    Ts: float = DEFAULT_SAMPLE_TIME
     k_star: float | None = None
     scales: tuple[float, ...] = DEFAULT_SCALES
     auto_scales: bool = True
@@ -181,7 +182,7 @@ class ConstraintCurve:
     """
 
     def __init__(self, s, feed, A_max: float, J_max: float, *, scales=(1.0,), ladder=None, limits=None,
-                 active_axis=None, axis_names=(), Ts: float = 0.001, stops=()):
+                 active_axis=None, axis_names=(), Ts: float = DEFAULT_SAMPLE_TIME, stops=()):
         s = np.asarray(s, dtype=float)
         feed = np.asarray(feed, dtype=float)
         if s.ndim != 1 or s.size < 2:
@@ -229,7 +230,7 @@ class ConstraintCurve:
         self.stops = _check_stops(stops, s.size)
 
     @classmethod
-    def from_feed(cls, s, feed, A_max: float, J_max: float, Ts: float = 0.001, stops=()) -> "ConstraintCurve":
+    def from_feed(cls, s, feed, A_max: float, J_max: float, Ts: float = DEFAULT_SAMPLE_TIME, stops=()) -> "ConstraintCurve":
         """A curve given directly as one feed limit valid with the full A_max, J_max (synthetic
         cases, or limits computed elsewhere)."""
         return cls(s, feed, A_max, J_max, Ts=Ts, stops=stops)

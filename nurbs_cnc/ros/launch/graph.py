@@ -4,6 +4,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Sequence
 
+from nurbs_cnc.bag.cdr import NAMESPACE
+
 NODE_MODULES = {
     "fitter": "nurbs_cnc.ros.nodes.fitter",
     "feed_scheduler": "nurbs_cnc.ros.nodes.feed_scheduler",
@@ -14,7 +16,6 @@ NODE_MODULES = {
     "bag_recorder": "nurbs_cnc.ros.nodes.bag_recorder",
 }
 COMPOSE_MODULE = "nurbs_cnc.ros.compose"
-NAMESPACE = "/cnc"
 # What a run records: every stream and document of the contract.
 RECORDED = ("toolpath", "toolpath_path", "feed_profile", "run_state", "robot_description", "tool_reference",
             "axis_reference", "axis_effort", "joint_states", "tool_state")

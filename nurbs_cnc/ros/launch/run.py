@@ -28,7 +28,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from nurbs_cnc.core.errors import NurbsCncError
-from nurbs_cnc.ros.launch.graph import COMPOSE_MODULE, NAMESPACE, NODE_MODULES, GraphSpec, recorded_topics
+from nurbs_cnc.bag.cdr import NAMESPACE
+from nurbs_cnc.ros.launch.graph import COMPOSE_MODULE, NODE_MODULES, GraphSpec, recorded_topics
 from nurbs_cnc.ros.launch.processes import ProcessGroup
 
 

@@ -18,8 +18,6 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from nurbs_cnc.ros.params import Param
 
-NAMESPACE = "cnc"
-
 TOOLPATH = "toolpath"
 TOOLPATH_PATH = "toolpath_path"
 CL_PATH = "cl_path"

@@ -41,12 +41,14 @@ from std_msgs.msg import String
 from std_srvs.srv import SetBool
 from trajectory_msgs.msg import JointTrajectory
 
-from nurbs_cnc.core.errors import NurbsCncError
+from nurbs_cnc.bag import cdr
+from nurbs_cnc.core.errors import InputError, NurbsCncError
 from nurbs_cnc.core.kinematics.quaternion import quaternion_from_axis
 from nurbs_cnc.io.urdf import machine_urdf
-from nurbs_cnc.ros import convert, qos
+from nurbs_cnc.ros import qos
+from nurbs_cnc.ros.bag_bridge import check_layout
 from nurbs_cnc.ros.diagnostics import ERROR, OK, WARN, Diagnostics
-from nurbs_cnc.ros.nodes import common, wire
+from nurbs_cnc.ros.nodes import common
 from nurbs_cnc.ros.params import Param, declare
 
 NAME = "drive_plant"
@@ -62,7 +64,7 @@ PARAMS = common.run_params("machine", "quantize") + (
 
 class DrivePlant(Node):
     def __init__(self, **kwargs):
-        super().__init__(NAME, namespace=common.NAMESPACE, **kwargs)
+        super().__init__(NAME, namespace=cdr.NAMESPACE, **kwargs)
         self.params = declare(self, PARAMS)
         from nurbs_cnc.core.kinematics import kinematics_for
         from nurbs_cnc.core.machine import load_machine
@@ -70,7 +72,7 @@ class DrivePlant(Node):
         self.machine = load_machine(self.params["machine"])
         self.kinematics = kinematics_for(self.machine)
         self.axes = self.machine.axis_names
-        self.ts_ns = int(round(self.machine.sample_time * 1e9))
+        self.ts_ns = cdr.sample_period_ns(self.machine.sample_time)
         self.diagnostics = Diagnostics(self)
         self.joint_pub = self.create_publisher(JointState, common.JOINT_STATES, qos.STREAM)
         self.tool_pub = self.create_publisher(PoseStamped, common.TOOL_STATE, qos.STREAM)
@@ -79,7 +81,7 @@ class DrivePlant(Node):
         # the machine's URDF, latched as robot_state_publisher offers it (joint names = axis names)
         self.description_pub = self.create_publisher(String, common.ROBOT_DESCRIPTION, qos.LATCHED)
         self.description_pub.publish(String(data=machine_urdf(self.machine)))
-        # raw: the per-step messages go through fixed CDR layouts (wire.py)
+        # raw: the per-step messages go through fixed CDR layouts (bag/cdr.py)
         self.effort_sub = self.create_subscription(JointState, common.AXIS_EFFORT, self._on_effort, qos.LOCKSTEP,
                                                    raw=True)
         self.create_subscription(JointTrajectory, common.AXIS_REFERENCE, self._on_reference, qos.STREAM_LIVE, raw=True)
@@ -93,11 +95,11 @@ class DrivePlant(Node):
         self.start_pose = None
         self.reference_high = -1
         self.efforts: dict[str, float] = {}
-        self.joint_layout = wire.JointStateLayout(self.axes)
-        self.effort_layouts = wire.EffortLayouts(self.axes)
+        self.joint_layout = check_layout(cdr.JointStateLayout(self.axes))
+        self.effort_layouts = cdr.EffortLayouts(self.axes, check=check_layout)
         self.clock_msg = Clock()
-        self.tool_layout = wire.PoseStampedLayout("workpiece")
-        self._trajectories = wire.TrajectoryDecoder(self.ts_ns)
+        self.tool_layout = check_layout(cdr.PoseStampedLayout("workpiece"))
+        self._trajectories = cdr.TrajectoryDecoder(self.ts_ns, check=check_layout)
         self._publish_state()
 
     # -- run state ------------------------------------------------------------------------------
@@ -143,7 +145,11 @@ class DrivePlant(Node):
 
     def _on_reference(self, raw: bytes) -> None:
         stamp_ns, _, q, v, _ = self._trajectories.decode(raw)
-        k0, n = stamp_ns // self.ts_ns, q.shape[0]
+        try:
+            k0, n = cdr.step_index(stamp_ns, self.ts_ns), q.shape[0]
+        except InputError as error:
+            self.diagnostics.publish(ERROR, "reference", f"axis_reference dropped: {error}")
+            return
         if k0 == 0 and n:
             self.reference_high = -1
             self.start_pose = (q[0].tolist(), v[0].tolist() if v.shape == q.shape else None)
@@ -171,7 +177,7 @@ class DrivePlant(Node):
     # -- lockstep -------------------------------------------------------------------------------
     def _publish_step(self) -> None:
         sample = self.plant.sample
-        sec, nsec = divmod(sample.k * self.ts_ns, convert.NANOSECONDS)
+        sec, nsec = cdr.step_stamp(sample.k, self.ts_ns)
         if sample.k % self.params["clock_every"] == 0:
             clock = self.clock_msg.clock
             clock.sec, clock.nanosec = sec, nsec
@@ -191,12 +197,15 @@ class DrivePlant(Node):
             sec, nsec = layout.stamp(raw)
             effort = layout.values(raw, 2)[0]
         else:
-            msg = wire.decode(raw)
-            if len(msg.name) != 1 or len(msg.effort) != 1:
+            try:
+                msg = cdr.read_joint_state(raw)
+            except InputError:
+                return                                 # no JointState: not an answer
+            if len(msg.names) != 1 or len(msg.effort) != 1:
                 return
-            axis, effort = msg.name[0], msg.effort[0]
-            sec, nsec = msg.header.stamp.sec, msg.header.stamp.nanosec
-        if (sec * convert.NANOSECONDS + nsec) // self.ts_ns != self.plant.k or axis not in self.axes:
+            axis, effort = msg.names[0], float(msg.effort[0])
+            sec, nsec = divmod(msg.stamp_ns, cdr.NANOSECONDS)
+        if (sec, nsec) != cdr.step_stamp(self.plant.k, self.ts_ns) or axis not in self.axes:
             return                                     # an answer to a re-sent older state
         self.efforts[axis] = effort
         if len(self.efforts) == len(self.axes):
@@ -217,7 +226,7 @@ class DrivePlant(Node):
         now = time.monotonic()
         self.last_progress = now
         if plant.k == self.steps:
-            sec, nsec = divmod(plant.k * self.ts_ns, convert.NANOSECONDS)
+            sec, nsec = cdr.step_stamp(plant.k, self.ts_ns)
             self.clock_msg.clock.sec, self.clock_msg.clock.nanosec = sec, nsec
             self.clock_pub.publish(self.clock_msg)
             self._publish_joints(plant.sample, sec, nsec)
@@ -234,7 +243,7 @@ class DrivePlant(Node):
     def _publish_tool(self, k0, tips, axes) -> None:
         encode = self.tool_layout.encode
         for i, (p, a) in enumerate(zip(tips.tolist(), axes.tolist())):
-            sec, nsec = divmod((k0 + i) * self.ts_ns, convert.NANOSECONDS)
+            sec, nsec = cdr.step_stamp(k0 + i, self.ts_ns)
             self.tool_pub.publish(encode(sec, nsec, (*p, *quaternion_from_axis(*a))))
 
     def _summary(self) -> dict:
@@ -276,7 +285,7 @@ class DrivePlant(Node):
         if now - self.last_publish > self.params["resend_period"]:
             self.resends += 1
             sample = self.plant.sample
-            sec, nsec = divmod(k * self.ts_ns, convert.NANOSECONDS)
+            sec, nsec = cdr.step_stamp(k, self.ts_ns)
             self._publish_joints(sample, sec, nsec)
         if now - self.last_report > self.params["report_period"]:
             wall, sim = now - self.last_report, (k - self.report_k) * self.machine.sample_time

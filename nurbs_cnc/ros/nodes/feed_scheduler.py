@@ -11,6 +11,7 @@ from __future__ import annotations
 from rclpy.node import Node
 from std_msgs.msg import String
 
+from nurbs_cnc.bag import cdr
 from nurbs_cnc.core.errors import NurbsCncError
 from nurbs_cnc.ros import qos
 from nurbs_cnc.ros.diagnostics import ERROR, OK, Diagnostics
@@ -23,7 +24,7 @@ PARAMS = common.run_params("machine", "branch", "v_max", "a_max", "j_max", "chor
 
 class FeedScheduler(Node):
     def __init__(self, **kwargs):
-        super().__init__("feed_scheduler", namespace=common.NAMESPACE, **kwargs)
+        super().__init__("feed_scheduler", namespace=cdr.NAMESPACE, **kwargs)
         self.params = declare(self, PARAMS)
         self.diagnostics = Diagnostics(self)
         self.publisher = self.create_publisher(String, common.FEED_PROFILE, qos.LATCHED)

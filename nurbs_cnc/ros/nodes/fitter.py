@@ -28,6 +28,7 @@ from rclpy.node import Node
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
+from nurbs_cnc.bag import cdr
 from nurbs_cnc.core.errors import NurbsCncError
 from nurbs_cnc.ros import convert, qos
 from nurbs_cnc.ros.diagnostics import ERROR, OK, Diagnostics
@@ -77,7 +78,7 @@ def report_of(document) -> dict:
 
 class Fitter(Node):
     def __init__(self, **kwargs):
-        super().__init__("fitter", namespace=common.NAMESPACE, **kwargs)
+        super().__init__("fitter", namespace=cdr.NAMESPACE, **kwargs)
         self.params = declare(self, PARAMS)
         # The fit parameters the user set (at launch, or later): they override a CL example's own
         # settings. rclpy keeps the launch-time overrides in no public attribute.

@@ -25,10 +25,12 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
+from nurbs_cnc.bag import cdr
 from nurbs_cnc.core.errors import NurbsCncError
 from nurbs_cnc.ros import convert, qos
+from nurbs_cnc.ros.bag_bridge import check_layout
 from nurbs_cnc.ros.diagnostics import ERROR, OK, Diagnostics
-from nurbs_cnc.ros.nodes import common, wire
+from nurbs_cnc.ros.nodes import common
 from nurbs_cnc.ros.params import Param, declare
 
 OPEN_STEPS = 2**31 - 1          # the sample count of a held (open-ended) run
@@ -42,12 +44,12 @@ NAME = "interpolator"
 
 class Interpolator(Node):
     def __init__(self, **kwargs):
-        super().__init__(NAME, namespace=common.NAMESPACE, **kwargs)
+        super().__init__(NAME, namespace=cdr.NAMESPACE, **kwargs)
         self.params = declare(self, PARAMS)
         from nurbs_cnc.core.machine import load_machine
 
         self.machine = load_machine(self.params["machine"])
-        self.ts_ns = int(round(self.machine.sample_time * 1e9))
+        self.ts_ns = cdr.sample_period_ns(self.machine.sample_time)
         self.diagnostics = Diagnostics(self)
         self.reference_pub = self.create_publisher(PoseStamped, common.TOOL_REFERENCE, qos.STREAM)
         self.state_pub = self.create_publisher(String, common.RUN_STATE, qos.LATCHED)
@@ -65,7 +67,7 @@ class Interpolator(Node):
         self.running = False
         self.hold = None                # None | HoldPlan of the current hold
         self.curve = None               # constraint curve for re-plans (computed in a thread)
-        self._layout = wire.PoseStampedLayout("workpiece")
+        self._layout = check_layout(cdr.PoseStampedLayout("workpiece"))
         self.plant_state: dict = {}
         self._state("idle")
 
@@ -208,6 +210,7 @@ class Interpolator(Node):
 
     def _on_clock(self, msg: Clock) -> None:
         if self.running:
+            # floor, not step_index: a /clock from elsewhere (a bag player) need not sit on the grid
             self.clock_k = convert.stamp_ns(msg.clock) // self.ts_ns
             self._produce()
 
@@ -217,8 +220,8 @@ class Interpolator(Node):
         while self.next_block < stage.n_blocks and self.next_block * stage.block_size < self.clock_k + lookahead:
             block = stage.block(self.next_block)
             for i, (p, q) in enumerate(zip(block.position.tolist(), block.quaternion.tolist())):
-                sec, nsec = divmod((block.k0 + i) * ts_ns, convert.NANOSECONDS)
-                pub.publish(encode(sec, nsec, p + q))          # pre-serialized PoseStamped (wire.py)
+                sec, nsec = cdr.step_stamp(block.k0 + i, ts_ns)
+                pub.publish(encode(sec, nsec, p + q))          # pre-serialized PoseStamped (bag/cdr.py)
             self.next_block += 1
         if self.hold is not None or self.next_block < stage.n_blocks:
             return

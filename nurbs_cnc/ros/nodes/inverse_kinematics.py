@@ -17,11 +17,13 @@ from rclpy.node import Node
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
-from nurbs_cnc.core.errors import NurbsCncError
+from nurbs_cnc.bag import cdr
+from nurbs_cnc.core.errors import InputError, NurbsCncError
 from nurbs_cnc.core.kinematics.quaternion import axis_from_quaternion
-from nurbs_cnc.ros import convert, qos
+from nurbs_cnc.ros import qos
+from nurbs_cnc.ros.bag_bridge import check_layout
 from nurbs_cnc.ros.diagnostics import ERROR, Diagnostics
-from nurbs_cnc.ros.nodes import common, wire
+from nurbs_cnc.ros.nodes import common
 from nurbs_cnc.ros.params import declare
 
 PARAMS = common.run_params("machine", "branch", "check_strokes") + (common.EXECUTOR,)
@@ -30,7 +32,7 @@ NAME = "inverse_kinematics"
 
 class InverseKinematics(Node):
     def __init__(self, **kwargs):
-        super().__init__(NAME, namespace=common.NAMESPACE, **kwargs)
+        super().__init__(NAME, namespace=cdr.NAMESPACE, **kwargs)
         self.params = declare(self, PARAMS)
         from nurbs_cnc.core.kinematics import kinematics_for
         from nurbs_cnc.core.machine import load_machine
@@ -38,12 +40,12 @@ class InverseKinematics(Node):
         self.machine = load_machine(self.params["machine"])
         self.kinematics = kinematics_for(self.machine)
         self.ts = self.machine.sample_time
-        self.ts_ns = int(round(self.ts * 1e9))
+        self.ts_ns = cdr.sample_period_ns(self.ts)
         self.diagnostics = Diagnostics(self)
         self.publisher = self.create_publisher(JointTrajectory, common.AXIS_REFERENCE, qos.BLOCKS)
         self.state_pub = self.create_publisher(String, common.RUN_STATE, qos.LATCHED)
-        self._layout = wire.PoseStampedLayout("workpiece")
-        self._trajectory_layouts: dict[int, wire.JointTrajectoryLayout] = {}
+        self._layout = check_layout(cdr.PoseStampedLayout("workpiece"))
+        self._trajectory_layouts: dict[int, cdr.JointTrajectoryLayout] = {}
         self.create_subscription(PoseStamped, common.TOOL_REFERENCE, self._on_pose, qos.STREAM_LIVE, raw=True)
         self.create_subscription(String, common.RUN_STATE, self._on_state, common.RUN_STATE_SUBSCRIPTION)
         self.run = 0
@@ -72,15 +74,15 @@ class InverseKinematics(Node):
 
     def _on_pose(self, raw: bytes) -> None:
         layout = self._layout
-        if layout.matches(raw):
-            sec, nsec = layout.stamp(raw)
-            pose = layout.pose(raw)
-        else:
-            msg = wire.decode(raw, PoseStamped)
-            sec, nsec = msg.header.stamp.sec, msg.header.stamp.nanosec
-            p, o = msg.pose.position, msg.pose.orientation
-            pose = (p.x, p.y, p.z, o.x, o.y, o.z, o.w)
-        k = (sec * convert.NANOSECONDS + nsec) // self.ts_ns
+        try:
+            if layout.matches(raw):
+                t_ns, pose = cdr.stamp_ns(*layout.stamp(raw)), layout.pose(raw)
+            else:
+                t_ns, _, pose = cdr.read_pose_stamped(raw)
+            k = cdr.step_index(t_ns, self.ts_ns)
+        except InputError as error:
+            self.diagnostics.publish(ERROR, "ik", f"tool_reference dropped: {error}")
+            return
         if k == 0 and self.stage is not None and self.stage.next_pose > 0:
             self.poses.clear()                 # a new run's first sample before its run_state
         self.poses[k] = (pose[:3], pose[3:])
@@ -114,12 +116,12 @@ class InverseKinematics(Node):
                 return
 
     def _publish(self, chunk) -> None:
-        """One JointTrajectory per chunk, written through a fixed CDR layout (wire.py)."""
+        """One JointTrajectory per chunk, written through a fixed CDR layout (bag/cdr.py)."""
         layout = self._trajectory_layouts.get(chunk.n)
         if layout is None:
-            layout = self._trajectory_layouts[chunk.n] = wire.JointTrajectoryLayout(
-                self.kinematics.axis_names, chunk.n, self.ts_ns)
-        sec, nsec = divmod(chunk.k0 * self.ts_ns, convert.NANOSECONDS)
+            layout = self._trajectory_layouts[chunk.n] = check_layout(cdr.JointTrajectoryLayout(
+                self.kinematics.axis_names, chunk.n, self.ts_ns))
+        sec, nsec = cdr.step_stamp(chunk.k0, self.ts_ns)
         self.publisher.publish(layout.encode(sec, nsec, chunk.position, chunk.velocity, chunk.acceleration))
 
 

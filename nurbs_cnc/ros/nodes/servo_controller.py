@@ -20,9 +20,12 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
+from nurbs_cnc.bag import cdr
+from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.ros import qos
+from nurbs_cnc.ros.bag_bridge import check_layout
 from nurbs_cnc.ros.diagnostics import ERROR, Diagnostics
-from nurbs_cnc.ros.nodes import common, wire
+from nurbs_cnc.ros.nodes import common
 from nurbs_cnc.ros.params import Param, declare
 
 PARAMS = (Param("axis", "x", "machine axis this servo drives", read_only=True),) + common.run_params(
@@ -31,7 +34,7 @@ PARAMS = (Param("axis", "x", "machine axis this servo drives", read_only=True),)
 
 class ServoController(Node):
     def __init__(self, node_name: str | None = None, **kwargs):
-        super().__init__(node_name or "servo_controller", namespace=common.NAMESPACE, **kwargs)
+        super().__init__(node_name or "servo_controller", namespace=cdr.NAMESPACE, **kwargs)
         self.params = declare(self, PARAMS)
         from nurbs_cnc.core.control import build_controller
         from nurbs_cnc.core.machine import load_machine
@@ -42,12 +45,12 @@ class ServoController(Node):
         self.machine.axis(self.axis)                 # unknown axis -> InputError naming the axes
         config = common.run_config(self.params)
         self.stage = ServoStage(self.axis, build_controller(self.machine, self.axis, config.controller_spec()))
-        self.ts_ns = int(round(self.machine.sample_time * 1e9))
+        self.ts_ns = cdr.sample_period_ns(self.machine.sample_time)
         self.diagnostics = Diagnostics(self)
         self.publisher = self.create_publisher(JointState, common.AXIS_EFFORT, qos.STREAM)
         # run_state first: the plant's "running" is handled before a joint state taken in the same wake-up
         self.create_subscription(String, common.RUN_STATE, self._on_state, common.RUN_STATE_SUBSCRIPTION)
-        # raw: the per-step messages are read and written through fixed CDR layouts (wire.py)
+        # raw: the per-step messages are read and written through fixed CDR layouts (bag/cdr.py)
         self.create_subscription(JointTrajectory, common.AXIS_REFERENCE, self._on_reference, qos.STREAM_LIVE, raw=True)
         self.create_subscription(JointState, common.JOINT_STATES, self._on_joint_states, qos.LOCKSTEP, raw=True)
         self.refs: dict[int, tuple] = {}
@@ -63,11 +66,11 @@ class ServoController(Node):
         self.run = 0
         self.pending = None
         self._names = None
-        self._trajectories = wire.TrajectoryDecoder(self.ts_ns)
+        self._trajectories = cdr.TrajectoryDecoder(self.ts_ns, check=check_layout)
         self._index = None
         self._joint_index = None
         self._joints = None                           # layout of the plant's joint_states
-        self._effort = wire.JointStateLayout([self.axis], (0, 0, 1))
+        self._effort = check_layout(cdr.JointStateLayout([self.axis], (0, 0, 1)))
 
     def _on_state(self, msg: String) -> None:
         state = common.parse_state(msg.data)
@@ -75,7 +78,12 @@ class ServoController(Node):
             self.plant_run = max(self.plant_run, int(state.get("run", 0)))
 
     def _on_reference(self, raw: bytes) -> None:
-        stamp_ns, names, q, v, a = self._trajectories.decode(raw)
+        try:
+            stamp_ns, names, q, v, a = self._trajectories.decode(raw)
+            k0 = cdr.step_index(stamp_ns, self.ts_ns)
+        except InputError as error:
+            self.diagnostics.publish(ERROR, "servo", f"axis_reference dropped: {error}")
+            return
         if self._index is None or self._names is not names:
             try:
                 self._index = list(names).index(self.axis)
@@ -88,7 +96,6 @@ class ServoController(Node):
             self.diagnostics.publish(ERROR, "servo", f"axis_reference from t = {stamp_ns} ns lacks velocities or "
                                      "accelerations (the feedforward needs them)")
             return
-        k0 = stamp_ns // self.ts_ns
         if k0 == 0:
             self.generation += 1
             self.refs.clear()
@@ -96,20 +103,31 @@ class ServoController(Node):
         if self.pending is not None:
             self._answer(*self.pending)
 
-    def _on_joint_states(self, raw: bytes) -> None:
+    def _joint_sample(self, raw: bytes) -> tuple:
+        """(sec, nsec, position, velocity) of this axis in a joint state; the layout of the
+        plant's messages is learnt from the first one."""
         layout = self._joints
         if layout is not None and layout.matches(raw):
             sec, nsec = layout.stamp(raw)
             j = self._joint_index
-            position, velocity = layout.values(raw, 0)[j], layout.values(raw, 1)[j]
-        else:
-            msg = wire.decode(raw)
-            names = list(msg.name)
-            self._joint_index = j = names.index(self.axis)
-            self._joints = wire.JointStateLayout(names, (len(msg.position), len(msg.velocity), len(msg.effort)))
-            sec, nsec = msg.header.stamp.sec, msg.header.stamp.nanosec
-            position, velocity = msg.position[j], msg.velocity[j]
-        k = (sec * 1_000_000_000 + nsec) // self.ts_ns
+            return sec, nsec, layout.values(raw, 0)[j], layout.values(raw, 1)[j]
+        msg = cdr.read_joint_state(raw)
+        if self.axis not in msg.names or not msg.position.size == msg.velocity.size == len(msg.names):
+            raise InputError(f"joint names {list(msg.names)} lack {self.axis!r} or its position and velocity")
+        j = msg.names.index(self.axis)
+        self._joint_index = j
+        self._joints = check_layout(cdr.JointStateLayout(msg.names, (msg.position.size, msg.velocity.size,
+                                                                     msg.effort.size)))
+        sec, nsec = divmod(msg.stamp_ns, cdr.NANOSECONDS)
+        return sec, nsec, float(msg.position[j]), float(msg.velocity[j])
+
+    def _on_joint_states(self, raw: bytes) -> None:
+        try:
+            sec, nsec, position, velocity = self._joint_sample(raw)
+            k = cdr.step_index(cdr.stamp_ns(sec, nsec), self.ts_ns)
+        except InputError as error:
+            self.diagnostics.publish(ERROR, "servo", f"joint_states dropped: {error}")
+            return
         stage = self.stage
         if k == 0 and (self.plant_run > self.run or stage.last_step > 0):
             self.run = max(self.run, self.plant_run)          # step 0 of a new run, not a re-sent step 0

@@ -1,4 +1,5 @@
-"""Fixed-layout CDR of the lockstep messages against rclpy's and rosbags' (de)serializers."""
+"""Fixed-layout CDR of the lockstep messages (nurbs_cnc.bag.cdr) against rclpy's and rosbags'
+(de)serializers; every layout here also passes the nodes' one-time check against rclpy."""
 from __future__ import annotations
 
 import numpy as np
@@ -7,13 +8,21 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
 
-from nurbs_cnc.ros.nodes.wire import JointStateLayout
+from nurbs_cnc.bag.cdr import (
+    EffortLayouts,
+    JointStateLayout,
+    JointTrajectoryLayout,
+    PoseStampedLayout,
+    TrajectoryDecoder,
+)
+from nurbs_cnc.ros.bag_bridge import check_layout
+from nurbs_cnc.ros.convert import trajectory_message
 
 AXES = ["x", "y", "z", "a", "c"]
 
 
 def test_encoded_joint_state_is_plain_cdr():
-    layout = JointStateLayout(AXES)
+    layout = check_layout(JointStateLayout(AXES))
     raw = layout.encode(12, 345_000_000, [1.5, -2.0, 3e-9, 0.25, -7.0], [0.1] * 5, [9.0, -10.0, 0.0, 1e-300, 4.0])
     msg = deserialize_message(raw, JointState)
     assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (12, 345_000_000)
@@ -24,7 +33,7 @@ def test_encoded_joint_state_is_plain_cdr():
 
 
 def test_decoding_matches_rclpy_serialized_messages_and_rejects_others():
-    layout = JointStateLayout(AXES)
+    layout = check_layout(JointStateLayout(AXES))
     msg = JointState(name=AXES, position=[1.0, 2.0, 3.0, 4.0, 5.0], velocity=[6.0] * 5, effort=[0.5] * 5)
     msg.header.stamp.sec, msg.header.stamp.nanosec = 3, 7
     raw = serialize_message(msg)[:len(layout.template)]
@@ -37,7 +46,7 @@ def test_decoding_matches_rclpy_serialized_messages_and_rejects_others():
 
 @pytest.mark.parametrize("axis", AXES)
 def test_effort_layouts_identify_their_axis(axis):
-    layouts = {a: JointStateLayout([a], (0, 0, 1)) for a in AXES}
+    layouts = {a: check_layout(JointStateLayout([a], (0, 0, 1))) for a in AXES}
     raw = layouts[axis].encode(1, 2, effort=(-3.25,))
     assert [a for a, layout in layouts.items() if layout.matches(raw)] == [axis]
     assert layouts[axis].values(raw, 2) == (-3.25,)
@@ -47,9 +56,7 @@ def test_effort_layouts_identify_their_axis(axis):
 def test_pose_layout_round_trips_through_rclpy_and_rosbags():
     from geometry_msgs.msg import PoseStamped
 
-    from nurbs_cnc.ros.nodes.wire import PoseStampedLayout
-
-    layout = PoseStampedLayout("workpiece")
+    layout = check_layout(PoseStampedLayout("workpiece"))
     pose = (1.25, -2.5, 188.49555921538757, 0.1, -0.2, 0.0, 0.9746794344808963)
     raw = layout.encode(4, 999_000_000, pose)
     msg = deserialize_message(raw, PoseStamped)
@@ -67,11 +74,9 @@ def test_pose_layout_round_trips_through_rclpy_and_rosbags():
 def test_trajectory_layout_is_plain_cdr_for_rclpy_and_rosbags(n):
     from trajectory_msgs.msg import JointTrajectory
 
-    from nurbs_cnc.ros.nodes.wire import JointTrajectoryLayout, trajectory_message
-
     rng = np.random.default_rng(n)
     q, v, a = (rng.normal(size=(n, 5)) * 10.0 ** rng.integers(-300, 300, size=(n, 5)) for _ in range(3))
-    layout = JointTrajectoryLayout(AXES, n, 1_000_000)
+    layout = check_layout(JointTrajectoryLayout(AXES, n, 1_000_000))
     raw = layout.encode(2, 3_000_000, q, v, a)
     msg = deserialize_message(raw, JointTrajectory)
     assert list(msg.joint_names) == AXES and (msg.header.stamp.sec, msg.header.stamp.nanosec) == (2, 3_000_000)
@@ -85,27 +90,24 @@ def test_trajectory_layout_is_plain_cdr_for_rclpy_and_rosbags(n):
 
 
 def test_trajectory_layout_rejects_other_shapes_and_time_bases():
-    from nurbs_cnc.ros.nodes.wire import JointTrajectoryLayout, TrajectoryDecoder, trajectory_message
-
     q = np.arange(20.0).reshape(4, 5)
-    layout = JointTrajectoryLayout(AXES, 4, 1_000_000)
+    layout = check_layout(JointTrajectoryLayout(AXES, 4, 1_000_000))
     for msg in (trajectory_message(AXES, 0, 2_000_000, q, q, q),               # another Ts
                 trajectory_message(["x", "y", "z", "a", "b"], 0, 1_000_000, q, q, q)):
         assert not layout.matches(serialize_message(msg)[:len(layout.template)])
-    decoder = TrajectoryDecoder(1_000_000)
+    checked = []
+    decoder = TrajectoryDecoder(1_000_000, check=lambda layout: checked.append(check_layout(layout)))
     # as a subscription delivers it: the CDR bytes without serialize_message's spare capacity
     raw = serialize_message(trajectory_message(AXES, 5_000_000, 1_000_000, q, q + 1, q + 2))[:len(layout.template)]
     for _ in range(2):                                    # learnt on the first, fixed layout on the second
         stamp, names, *arrays = decoder.decode(raw)
         assert stamp == 5_000_000 and list(names) == AXES
         assert all(np.array_equal(x, q + i) for i, x in enumerate(arrays))
-    assert len(decoder._layouts) == 1
+    assert len(decoder._layouts) == 1 and len(checked) == 1
 
 
 def test_effort_lookup_finds_the_axis_or_nothing():
-    from nurbs_cnc.ros.nodes.wire import EffortLayouts
-
-    layouts = EffortLayouts(AXES)
+    layouts = EffortLayouts(AXES, check=check_layout)
     for axis in AXES:
         hit = layouts.lookup(layouts.layouts[axis].encode(0, 0, effort=(1.0,)))
         assert hit is not None and hit[0] == axis
@@ -118,8 +120,6 @@ def test_effort_lookup_finds_the_axis_or_nothing():
 def test_encoded_messages_are_the_canonical_cdr_with_zeroed_padding(make):
     """What the graph publishes is byte for byte what an independent serializer (rosbags, which
     zeroes padding) writes for the same message: no stale heap bytes reach the wire or the bags."""
-    from nurbs_cnc.ros.nodes.wire import JointTrajectoryLayout, PoseStampedLayout
-
     rng = np.random.default_rng(7)
     raw, type_name = {
         "joint_states": lambda: (JointStateLayout(AXES).encode(3, 4, *rng.normal(size=(3, 5))),
@@ -135,3 +135,19 @@ def test_encoded_messages_are_the_canonical_cdr_with_zeroed_padding(make):
     }[make]()
     store = get_typestore(Stores.ROS2_JAZZY)
     assert bytes(store.serialize_cdr(store.deserialize_cdr(raw, type_name), type_name)) == raw
+
+
+
+@pytest.mark.parametrize("make", [lambda: JointStateLayout(["abcd"], (1, 1, 1)), lambda: PoseStampedLayout("abcd"),
+                                  lambda: JointTrajectoryLayout(["abcd"], 2, 1_000_000)])
+def test_the_rclpy_check_refuses_a_layout_built_by_a_wrong_rule(make, monkeypatch):
+    """check_layout is no formality: the same layouts built with float64 aligned to 4 bytes
+    instead of 8 (after these names the two rules part) are refused (the trajectory's own
+    alignment check refuses it first)."""
+    from nurbs_cnc.bag import cdr
+
+    check_layout(make())
+    align = cdr.CdrWriter.align
+    monkeypatch.setattr(cdr.CdrWriter, "align", lambda self, size: align(self, min(size, 4)))
+    with pytest.raises(RuntimeError, match="disagrees with rclpy's serializer|off their 8-byte alignment"):
+        check_layout(make())
