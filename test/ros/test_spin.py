@@ -33,7 +33,7 @@ def test_a_burst_is_drained_in_one_wake_up_in_order(context):
     from std_msgs.msg import Int32
 
     from nurbs_cnc.ros import qos
-    from nurbs_cnc.ros.spin import WaitSetExecutor
+    from nurbs_cnc.ros.rclpy_private import WaitSetExecutor
 
     node = _node(context, "burst")
     got = []
@@ -56,7 +56,7 @@ def test_timers_services_and_clients_and_entities_added_while_spinning(context):
     from std_srvs.srv import SetBool
 
     from nurbs_cnc.ros import qos
-    from nurbs_cnc.ros.spin import WaitSetExecutor
+    from nurbs_cnc.ros.rclpy_private import WaitSetExecutor
 
     server, user = _node(context, "server"), _node(context, "user")
     ticks = []
@@ -102,7 +102,7 @@ def test_a_coroutine_callback_runs_to_its_end_or_is_refused(context):
     from std_msgs.msg import Int32
 
     from nurbs_cnc.ros import qos
-    from nurbs_cnc.ros.spin import WaitSetExecutor
+    from nurbs_cnc.ros.rclpy_private import WaitSetExecutor
 
     node = _node(context, "coro")
     got = []

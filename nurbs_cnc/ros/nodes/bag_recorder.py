@@ -41,8 +41,10 @@ graph's writers.
 The receive loop waits on all subscriptions at once, drains every ready one completely, then
 lets the next messages gather for ``batch_period`` before waiting again; this sustains several
 times the message rate of an rclpy executor with one callback per message, at a fraction of
-its CPU (see test/benchmarks/bench_bag.py). The history depth must hold ``batch_period`` of
-the busiest topic (it holds ~1 s by default).
+its CPU (see test/benchmarks/bench_bag.py). The wait and the takes are rclpy internals
+(:class:`nurbs_cnc.ros.rclpy_private.RawInbox`, which falls back to an executor on another
+rclpy). The history depth must hold ``batch_period`` of the busiest topic (it holds ~1 s by
+default).
 """
 from __future__ import annotations
 
@@ -60,6 +62,7 @@ from nurbs_cnc.bag.writer import DEFAULT_CHUNK_SIZE, BagWriter, TopicInfo, Write
 from nurbs_cnc.core.errors import InputError, NurbsCncError
 from nurbs_cnc.ros.bag_bridge import message_class, qos_from_rclpy, qos_to_rclpy
 from nurbs_cnc.ros.bag_derived import DerivedTopics
+from nurbs_cnc.ros.rclpy_private import RawInbox
 from nurbs_cnc.ros.signals import StopOnSignal
 
 NODE_NAME = "bag_recorder"
@@ -138,17 +141,13 @@ class BagRecorder:
     """
 
     def __init__(self, node, options: RecorderOptions, writer: BagWriter | None = None):
-        from rclpy.impl.implementation_singleton import rclpy_implementation
-
         self.node = node
         self.options = options
         self.writer = writer or BagWriter(options.output, options.writer_options())
-        self._rclpy = rclpy_implementation
         self._exclude = re.compile(options.exclude) if options.exclude else None
-        self._subscriptions: list = []
+        self._inbox = RawInbox(node)
         self._topic_of: dict[int, str] = {}
         self._skipped: set[str] = set()
-        self._wait_set = None
         self.received = 0
         # taken topic by topic, written in log-time order (nurbs_cnc.bag.ordering)
         self.order = LogTimeOrder(self._write)
@@ -187,11 +186,8 @@ class BagRecorder:
                 self._skip(name, str(error))
                 continue
             request = adapt_request_to_offers(offers, self.options.qos_depth)
-            subscription = self.node.create_subscription(cls, name, lambda _: None,
-                                                         qos_to_rclpy(request), raw=True)
-            self._subscriptions.append(subscription)
-            self._topic_of[subscription.handle.pointer] = name
-            self._wait_set = None
+            subscription = self._inbox.subscribe(cls, name, qos_to_rclpy(request))
+            self._topic_of[id(subscription)] = name
             added.append(name)
             self.node.get_logger().info(
                 f"recording {name} [{types[0]}] ({request.reliability}, {request.durability}, "
@@ -205,40 +201,28 @@ class BagRecorder:
     # -- messages -------------------------------------------------------------------------
     def spin_once(self, timeout_s: float) -> int:
         """Wait up to ``timeout_s`` for messages; write every one that is ready. Returns the count."""
-        if not self._subscriptions:
+        if not self._topic_of:
             time.sleep(timeout_s)
             return 0
-        if self._wait_set is None:
-            self._wait_set = self._rclpy.WaitSet(len(self._subscriptions), 0, 0, 0, 0, 0,
-                                                 self.node.context.handle)
-        wait_set = self._wait_set
-        wait_set.clear_entities()
-        for subscription in self._subscriptions:
-            wait_set.add_subscription(subscription.handle)
-        wait_set.wait(int(timeout_s * 1e9))
+        ready = self._inbox.wait(timeout_s)
         horizon = time.time_ns()              # whatever was received before now is in hand below
-        ready = set(wait_set.get_ready_entities("subscription"))
-        taken = 0
-        for subscription in self._subscriptions:
-            if subscription.handle.pointer in ready:
-                taken += self._drain(subscription)
+        taken = sum(self._drain(subscription) for subscription in ready)
         self.order.release(horizon)
         return taken
 
     def drain_all(self) -> int:
         """Write whatever every subscription holds right now (before closing)."""
-        taken = sum(self._drain(s) for s in self._subscriptions)
+        taken = sum(self._drain(s) for s in self._inbox.subscriptions)
         self.order.flush()
         return taken
 
     def _drain(self, subscription) -> int:
-        topic = self._topic_of[subscription.handle.pointer]
-        take = subscription.handle.take_message
-        msg_type = subscription.msg_type
+        topic = self._topic_of[id(subscription)]
+        take = self._inbox.taker(subscription)
         write = self.order.push
         count = 0
         while True:
-            taken = take(msg_type, True)
+            taken = take()
             if taken is None:
                 break
             data, info = taken
@@ -260,6 +244,7 @@ class BagRecorder:
             self.node.get_logger().warning(
                 f"{self.order.late} messages arrived more than {self.order.lag_ns / 1e6:g} ms after later ones "
                 "had been written; they carry the last written log time (their publish time is unchanged)")
+        self._inbox.close()
         return self.writer.close()
 
 
