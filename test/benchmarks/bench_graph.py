@@ -6,7 +6,8 @@ CPU goes.
 Configurations: separate processes, one process (``--single-process``), and the demo's
 (separate processes recording a bag), each with the executors named (the default ``auto``
 picks events for the separate processes and waitset for the single one); best of ``--repeat``
-runs. Targets (issue 7): RTF >= 1.0 separate, >= 3.0 in one process. The peer, measured in the
+runs, taken round-robin (every configuration once per round) so that the shared machine's
+changing load hits all of them alike. Targets (issue 7): RTF >= 1.0 separate, >= 3.0 in one process. The peer, measured in the
 same run, is the offline lockstep (the same servo and plant stages without ROS).
 
 For the best run of each configuration it prints the CPU per simulated step of every process
@@ -143,13 +144,16 @@ def main() -> None:
     print(f"offline lockstep (same servo/plant stages, no ROS): {peer:9.0f} steps/s  (RTF {peer / 1000:.2f})")
     configs = [("separate processes", False, False), ("single process", True, False),
                ("demo (separate + bag)", False, True)]
-    executors = args.executors.split(",")
-    for label, single, bag in configs:
-        for executor in executors:
-            runs = [graph_run(args.program, args.params, single, executor, bag) for _ in range(args.repeat)]
-            report(f"{label:22s} {executor:7s}", runs, peer)
-    runs = [graph_run(args.program, args.params, False, "auto", True, answers=False) for _ in range(args.repeat)]
-    report("demo, no axis_effort in the bag (record_answers=False), auto", runs, peer)
+    cases = [(f"{label:22s} {executor:7s}", (single, executor, bag, True))
+             for label, single, bag in configs for executor in args.executors.split(",")]
+    cases.append(("demo, no axis_effort in the bag (record_answers=False), auto", (False, "auto", True, False)))
+    runs: dict[str, list] = {label: [] for label, _ in cases}
+    # round-robin: every case once per round, so a change of the machine's load hits all alike
+    for _ in range(args.repeat):
+        for label, (single, executor, bag, answers) in cases:
+            runs[label].append(graph_run(args.program, args.params, single, executor, bag, answers=answers))
+    for label, _ in cases:
+        report(label, runs[label], peer)
     if claim is not None:
         claim.release()
 
