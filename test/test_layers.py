@@ -210,10 +210,7 @@ def test_private_rclpy_names_are_used_in_one_module():
         if used:
             found[_relative(path)] = used
     assert found == ELSEWHERE
-    # the scan would see them (a name the module assigns itself, as the executor's _tasks, is not
-    # counted: a limit of reading source without types)
-    assert _private_uses(ROOT.parent / RCLPY_INTERNALS, private) >= {
-        "_guard", "_sigint_gc", "_set_executor", "_callback_type", "rclpy.impl.implementation_singleton"}
+    assert "rclpy.impl.implementation_singleton" in _private_uses(ROOT.parent / RCLPY_INTERNALS, private)
 
 
 if __name__ == "__main__":

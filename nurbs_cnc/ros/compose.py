@@ -63,7 +63,7 @@ def main(argv=None) -> int:
     settings = parse_settings(args.set)
     environment.init(args=argv)
     nodes = build_nodes([a for a in args.axes.split(",") if a], settings)
-    kind = resolve(nodes[-1].get_parameter("executor").value, len(nodes))   # the plant's `executor` parameter
+    kind = resolve(nodes[-1].get_parameter("executor").value)   # the plant's `executor` parameter
     nodes[-1].get_logger().info(f"{len(nodes)} nodes, spinning ({kind} executor)")   # warms rclpy's logger
     spin(nodes, kind=kind)
     return 0

@@ -1,27 +1,31 @@
 """Executor choice and the spin loop every nurbs_cnc executable uses.
 
-Neither of rclpy's executors suits both ways the graph runs, so ``executor`` (a parameter of
-every node) is ``auto`` by default: the EventsExecutor for a process holding one node, the
-wait-set executor (:class:`nurbs_cnc.ros.rclpy_private.WaitSetExecutor`) for the composed graph. Measured with the 5-axis spiral at Ts = 1 ms
-(interleaved runs of test/benchmarks/bench_graph.py's configurations, medians, 2 shared vCPUs):
+``executor`` (a parameter of every node) is ``auto`` by default, which is rclpy's
+EventsExecutor (``rclpy.experimental``, driven by ``spin_once(timeout)``: its ``spin()`` never
+delivered a message from another process here), in a node's own process and in the composed
+graph alike; ``single`` is rclpy's SingleThreadedExecutor (~430 lockstep steps/s across
+processes). The middleware tells the EventsExecutor of each message, where a wait-set executor
+attaches and detaches every entity's condition on each wait.
 
-=====================  ========  ================  ==================  ==========
-graph                  executor  real-time factor  servo CPU per step  runs, load
-=====================  ========  ================  ==================  ==========
-separate processes     events    1.38              127 us              3, ~4
-separate processes     waitset   1.18              163 us              3, ~4
-one process            waitset   6.0               -                   5, ~2.7
-one process            events    5.7               -                   5, ~2.7
-=====================  ========  ================  ==================  ==========
+A custom executor on one static rcl wait set (draining every ready subscription per wake-up)
+was kept for the composed graph while it measured faster there. Measured again with
+test/benchmarks/bench_graph.py's configurations, runs interleaved on the shared 2 vCPUs (load
+6-14 from other work), real-time factor of the 5-axis spiral at Ts = 1 ms:
 
-* Across processes every sample wakes its subscriber's thread, and rmw_fastrtps attaches and
-  detaches every entity's condition on each wait; the EventsExecutor (``rclpy.experimental``,
-  driven by ``spin_once(timeout)`` - its ``spin()`` never delivered a message from another
-  process here) is told of each message by the middleware instead.
-* In one process a publish lands in the subscriber's history at once; the wait-set executor
-  takes everything ready per wait, where the EventsExecutor queues and dispatches one event
-  per message.
-* ``single`` is rclpy's SingleThreadedExecutor (~430 lockstep steps/s across processes).
+=====================  ========  =========  ===========================================
+graph                  executor  best of 8  runs (interleaved with the other executor)
+=====================  ========  =========  ===========================================
+one process            events    1.80       1.60 0.85 0.76 1.41 1.27 1.19 0.49 1.80
+one process            waitset   1.31       1.27 0.51 0.78 0.95 1.08 0.51 0.66 1.31
+separate processes     events    0.80       0.61 0.80 0.26 0.45 0.56 0.57 0.51 0.48
+separate processes     waitset   0.82       0.44 0.49 0.44 0.36 0.82 0.28 0.36 0.71
+=====================  ========  =========  ===========================================
+
+In one process the EventsExecutor was faster in 6 of the 8 pairs (the other two by 0.02 and
+0.17), and in 2 of 3 of an earlier run at load 6-9 (3.13 vs 2.70 the exception); across
+processes it was already the default. So the wait-set executor, and the private rclpy API it
+needed, are gone; the recorder's receive loop is the one user of rclpy internals left
+(nurbs_cnc.ros.rclpy_private).
 
 :func:`spin` ends on SIGINT/SIGTERM without shutting rclpy down first, so that the nodes can
 hand their last samples to a recorder (:func:`flush_streams`) before they exit.
@@ -31,36 +35,25 @@ from __future__ import annotations
 import time
 from typing import Callable, Iterable
 
-from nurbs_cnc.ros import rclpy_private
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
+
 from nurbs_cnc.ros.signals import StopOnSignal
 
-EXECUTORS = ("auto", "waitset", "events", "single")
+EXECUTORS = ("auto", "events", "single")
 DEFAULT_EXECUTOR = "auto"
 
 
-def resolve(kind: str, n_nodes: int) -> str:
-    """The executor ``auto`` stands for: events for one node per process, waitset for several."""
+def resolve(kind: str) -> str:
+    """The executor ``auto`` stands for (events, however many nodes share the process)."""
     if kind not in EXECUTORS:
         raise ValueError(f"executor must be one of {EXECUTORS}, got {kind!r}")
-    if kind == "auto":
-        return "events" if n_nodes == 1 else "waitset"
-    return kind
+    return "events" if kind == "auto" else kind
 
 
-def make_executor(kind: str = "waitset", context=None):
-    """The executor ``kind`` names; ``waitset`` falls back to the EventsExecutor where the private
-    API it needs is not there (another rclpy: :func:`nurbs_cnc.ros.rclpy_private.usable` warns)."""
-    if kind == "waitset" and rclpy_private.usable():
-        return rclpy_private.WaitSetExecutor(context=context)
-    if kind in ("waitset", "events"):
-        from rclpy.experimental import EventsExecutor
-
-        return EventsExecutor(context=context)
-    if kind == "single":
-        from rclpy.executors import SingleThreadedExecutor
-
-        return SingleThreadedExecutor(context=context)
-    raise ValueError(f"executor must be one of {EXECUTORS}, got {kind!r}")
+def make_executor(kind: str = "events", context=None):
+    kind = resolve(kind)
+    return EventsExecutor(context=context) if kind == "events" else SingleThreadedExecutor(context=context)
 
 
 def flush_streams(nodes: Iterable, timeout: float = 4.0) -> list[str]:
@@ -104,7 +97,7 @@ def spin(nodes: Iterable, kind: str = DEFAULT_EXECUTOR, until: Callable[[], bool
     from rclpy.executors import ExternalShutdownException
 
     nodes = list(nodes)
-    executor = make_executor(resolve(kind, len(nodes)))
+    executor = make_executor(kind)
     stop = StopOnSignal()              # after the executor: the EventsExecutor installs handlers of its own
     for node in nodes:
         executor.add_node(node)

@@ -1,11 +1,11 @@
 """Real-time factor of the full 5-axis graph (spiral, Ts = 1 ms) on this machine, and where its
 CPU goes.
 
-    python test/benchmarks/bench_graph.py [--repeat 3] [--executors events,waitset]
+    python test/benchmarks/bench_graph.py [--repeat 3] [--executors auto,single]
 
 Configurations: separate processes, one process (``--single-process``), and the demo's
-(separate processes recording a bag), each with the executors named (the default ``auto``
-picks events for the separate processes and waitset for the single one); best of ``--repeat``
+(separate processes recording a bag), each with the executors named (``auto`` is rclpy's
+EventsExecutor, ``single`` its SingleThreadedExecutor); best of ``--repeat``
 runs, taken round-robin (every configuration once per round) so that the shared machine's
 changing load hits all of them alike. Targets (issue 7): RTF >= 1.0 separate, >= 3.0 in one process. The peer, measured in the
 same run, is the offline lockstep (the same servo and plant stages without ROS).
@@ -131,7 +131,7 @@ def main() -> None:
     parser.add_argument("--program", default="spiral_toolpath")
     parser.add_argument("--params", default=str(config_path("params", "spiral_5axis.yaml")))
     parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--executors", default="events,waitset")
+    parser.add_argument("--executors", default="auto")
     args = parser.parse_args()
     claim = None
     if not os.environ.get("ROS_DOMAIN_ID"):

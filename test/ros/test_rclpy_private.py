@@ -1,6 +1,6 @@
 """The one module of rclpy internals: every private name it uses exists with its kind in the
-installed rclpy (this fails loudly when rclpy changes under it), and on another rclpy the
-callers fall back to public executors, with a warning and the same messages."""
+installed rclpy (this fails loudly when rclpy changes under it), and on another rclpy the bag
+recorder's inbox falls back to a public executor, with a warning and the same messages."""
 from __future__ import annotations
 
 import contextlib
@@ -35,57 +35,44 @@ def fallback(monkeypatch):
 
 
 def test_every_private_name_exists_with_its_kind(context):
+    """Fails loudly when rclpy changes under nurbs_cnc.ros.rclpy_private."""
     import rclpy
-    from rclpy.executors import Executor
     from std_msgs.msg import Int32
 
     from nurbs_cnc.ros import rclpy_private
 
+    assert rclpy_private.problems() == [], (
+        f"rclpy {rclpy_private.rclpy_version()} changed under nurbs_cnc.ros.rclpy_private "
+        f"(written for {rclpy_private.WRITTEN_FOR})")
+    assert rclpy_private.rclpy_version().startswith(rclpy_private.SUPPORTED_SERIES) and rclpy_private.usable()
     node = rclpy.create_node("probe", context=context, enable_rosout=False, start_parameter_services=False)
-    executor = Executor(context=context)
     try:
-        subscription = node.create_subscription(Int32, "probe", lambda m: None, 1)
-        live = {"Executor": executor, "Subscription": subscription}
-        assert rclpy_private.problems(live) == [], (
-            f"rclpy {rclpy_private.rclpy_version()} changed under nurbs_cnc.ros.rclpy_private "
-            f"(written for {rclpy_private.WRITTEN_FOR})")
-        assert rclpy_private.rclpy_version().startswith(rclpy_private.SUPPORTED_SERIES) and rclpy_private.usable()
-        # the names the executor reads on live objects (kinds too)
-        assert isinstance(subscription.handle.pointer, int) and executor._guard is not None
-        names = {name for _, name, _ in rclpy_private.PRIVATE_API}
-        assert {"WaitSet", "take_message", "_set_executor", "_guard", "_sigint_gc", "_tasks", "_tasks_lock",
-                "_is_shutdown", "_callback_type"} <= names
+        handle = node.create_subscription(Int32, "probe", lambda m: None, 1).handle
+        assert isinstance(handle, rclpy_private._rclpy.Subscription) and isinstance(handle.pointer, int)
+        wait_set = rclpy_private._rclpy.WaitSet(1, 0, 0, 0, 0, 0, context.handle)
+        wait_set.clear_entities()
+        wait_set.add_subscription(handle)
+        wait_set.wait(0)
+        assert list(wait_set.get_ready_entities("subscription")) == []
     finally:
-        executor.shutdown()
         node.destroy_node()
 
 
-def test_a_missing_or_changed_name_is_reported(monkeypatch, context):
-    from rclpy.executors import Executor
-    from rclpy.task import Future
-
+def test_a_missing_or_changed_name_is_reported(monkeypatch):
     from nurbs_cnc.ros import rclpy_private
 
-    monkeypatch.delattr(Future, "_set_executor")
-    executor = Executor(context=context)
+    monkeypatch.setattr(rclpy_private, "PRIVATE_API", rclpy_private.PRIVATE_API + (
+        ("_rclpy.WaitSet", "wait_for_everything", "method"), ("_rclpy.Subscription", "pointer", "method"),
+        ("_rclpy", "NoSuchClass", "class"), ("_rclpy.Gone", "take", "method")))
+    rclpy_private.usable.cache_clear()
     try:
-        executor._is_shutdown = "no"                     # another kind than the executor relies on
-        found = rclpy_private.problems({"Executor": executor})
+        assert rclpy_private.problems() == ["_rclpy.WaitSet.wait_for_everything: missing",
+                                            "_rclpy.Subscription.pointer: not callable",
+                                            "_rclpy.NoSuchClass: missing", "_rclpy.Gone.take: missing"]
+        with pytest.warns(RuntimeWarning, match="lacks .*wait_for_everything"):
+            assert not rclpy_private.usable()
     finally:
-        executor._is_shutdown = False
-        executor.shutdown()
-    assert found == ["Future._set_executor: missing", "Executor._is_shutdown: str, expected bool"]
-
-
-def test_another_rclpy_gets_the_public_events_executor_with_a_warning(fallback, context):
-    from nurbs_cnc.ros.spin import make_executor
-
-    with pytest.warns(RuntimeWarning, match="rclpy 99.0.0 is not the 7.1.x series.*public executors"):
-        executor = make_executor("waitset", context=context)
-    try:
-        assert type(executor).__name__ == "EventsExecutor"          # rclpy.experimental's (not a Python type)
-    finally:
-        executor.shutdown()
+        rclpy_private.usable.cache_clear()
 
 
 @pytest.mark.parametrize("fast", [True, False])

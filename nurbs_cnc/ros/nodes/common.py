@@ -17,6 +17,7 @@ import sys
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from nurbs_cnc.ros.params import Param
+from nurbs_cnc.ros.spin import EXECUTORS
 
 TOOLPATH = "toolpath"
 TOOLPATH_PATH = "toolpath_path"
@@ -40,9 +41,9 @@ MACHINE = Param("machine", "five_axis_trt", "machine name (config/machines/NAME.
 BRANCH = Param("branch", "auto", "A/C inverse-kinematics branch", choices=("auto", "positive", "negative"))
 CHECK_STROKES = Param("check_strokes", True, "stroke violations of the axis references are errors")
 SETTLE_TIME = Param("settle_time", 0.2, "seconds the end pose is held after the feed profile [s]", 0.0, 60.0)
-EXECUTOR = Param("executor", "auto", "executor of the node's process: auto = events for a node of its own, "
-                 "waitset for the composed graph (see nurbs_cnc.ros.spin)",
-                 choices=("auto", "waitset", "events", "single"))
+EXECUTOR = Param("executor", "auto", "executor of the node's process: auto = rclpy's EventsExecutor, "
+                 "single = its SingleThreadedExecutor (see nurbs_cnc.ros.spin)",
+                 choices=EXECUTORS)
 
 
 def state_message(node: str, state: str, **fields) -> str:
@@ -76,7 +77,7 @@ def node_main(factory, argv=None) -> int:
         print(f"{name}: error: {error}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    kind = resolve(node.get_parameter("executor").value if node.has_parameter("executor") else "auto", 1)
+    kind = resolve(node.get_parameter("executor").value if node.has_parameter("executor") else "auto")
     # rclpy's first log call scans every loaded module (inspect.getmodule, ~30 ms); done here it
     # does not fall into a run's first second
     node.get_logger().info(f"spinning ({kind} executor)")
