@@ -11,8 +11,8 @@ are inline. A builtin_interfaces/Time is (int32 sec, uint32 nanosec).
 * :class:`CdrWriter` builds a message by these rules with zeroed padding (rclpy's serializer
   leaves padding uninitialized, so its bytes would carry stale heap contents into every published
   message and bag) and records which bytes identify the layout (lengths, strings, constants).
-* A layout (:class:`JointStateLayout`, :class:`PoseStampedLayout`, :class:`JointTrajectoryLayout`;
-  a new message type is one more :class:`FixedLayout`) is a template plus the byte offsets of its
+* A layout (:class:`JointStateLayout`, :class:`PoseStampedLayout`, :class:`JointTrajectoryLayout`,
+  :class:`TfLayout`; a new message type is one more :class:`FixedLayout`) is a template plus the byte offsets of its
   values: ``encode`` packs the values into a copy of the template, ``matches`` tells a message of
   the same layout, and the values are read back with ``struct.unpack_from`` / a numpy view. The ROS
   layer checks each layout against rclpy's serializer once (:meth:`FixedLayout.probe`,
@@ -29,6 +29,7 @@ Stamps: sample k is stamped t_k = k Ts in integer nanoseconds (:func:`sample_per
 """
 from __future__ import annotations
 
+import functools
 import math
 import struct
 from dataclasses import dataclass
@@ -39,8 +40,9 @@ from nurbs_cnc.core.errors import InputError
 
 __all__ = [
     "NAMESPACE", "NANOSECONDS", "Batch", "CdrReader", "CdrWriter", "Diagnostic", "EffortLayouts", "FixedLayout",
-    "JointStateFields", "JointStateLayout", "JointTrajectoryLayout", "PoseStampedLayout", "Trajectory",
-    "TrajectoryDecoder", "decode_joint_states", "decode_poses", "read_diagnostics", "read_joint_state",
+    "JointStateFields", "JointStateLayout", "JointTrajectoryLayout", "PoseStampedLayout", "TfLayout", "Trajectory",
+    "TrajectoryDecoder", "decode_joint_states", "decode_poses", "encode_tf_message", "read_diagnostics",
+    "read_joint_state",
     "read_pose_stamped", "read_string", "read_trajectory", "sample_period_ns", "stamp_ns", "step_index",
     "step_stamp",
 ]
@@ -171,7 +173,7 @@ class FixedLayout:
 
 class JointStateLayout(FixedLayout):
     """CDR offsets of a sensor_msgs/JointState with fixed ``names`` and ``sizes`` = (position,
-    velocity, effort) lengths (None: one per name), frame_id empty."""
+    velocity, effort) lengths (None: one per name; 0: an empty array), frame_id empty."""
 
     type_name = "sensor_msgs/msg/JointState"
 
@@ -179,8 +181,6 @@ class JointStateLayout(FixedLayout):
         self.names = list(names)
         n = len(self.names)
         self.sizes = tuple(n if s is None else int(s) for s in sizes)
-        if not self.sizes[2]:
-            raise ValueError("a JointState layout needs a non-empty effort array (it ends the message)")
         cdr = CdrWriter()
         self.stamp_offset = cdr.stamp()
         cdr.string("")
@@ -346,6 +346,54 @@ class JointTrajectoryLayout(FixedLayout):
         return self.encode(7, 11, *values), fields
 
 
+class TfLayout(FixedLayout):
+    """CDR of a tf2_msgs/TFMessage of fixed ``frames`` [(parent, child)]: per transform the stamp
+    and seven doubles translation (x, y, z) [m], rotation (x, y, z, w), which CDR stores
+    contiguously (no tf2_msgs wheel exists, so the recorder writes /tf itself)."""
+
+    type_name = "tf2_msgs/msg/TFMessage"
+    _POSE = struct.Struct("<7d")
+
+    def __init__(self, frames):
+        self.frames = tuple((str(parent), str(child)) for parent, child in frames)
+        cdr = CdrWriter()
+        cdr.uint32(len(self.frames))
+        self.stamp_offsets, self.pose_offsets = [], []
+        for parent, child in self.frames:
+            self.stamp_offsets.append(cdr.stamp())
+            cdr.string(parent)                          # header.frame_id
+            cdr.string(child)                           # child_frame_id
+            self.pose_offsets.append(cdr.doubles(7, sequence=False))
+        self.stamp_offset = self.stamp_offsets[0] if self.frames else None
+        self._finish(cdr)
+
+    def encode(self, sec: int, nanosec: int, poses) -> bytes:
+        """``poses``: (translation (3,), rotation (4,)) per frame pair, in ``frames`` order; one stamp for all."""
+        buf = bytearray(self.template)
+        for stamp_at, pose_at, (translation, rotation) in zip(self.stamp_offsets, self.pose_offsets, poses):
+            _STAMP.pack_into(buf, stamp_at, sec, nanosec)
+            self._POSE.pack_into(buf, pose_at, *translation, *rotation)
+        return bytes(buf)
+
+    def probe(self) -> tuple[bytes, dict]:
+        poses = [((0.5 + i, 1.5 + i, 2.5 + i), (0.0, 0.0, 0.6, 0.8)) for i in range(len(self.frames))]
+        fields = {}
+        for i, ((parent, child), (t, q)) in enumerate(zip(self.frames, poses)):
+            at = ("transforms", i)
+            fields.update({(*at, "header", "stamp", "sec"): 5, (*at, "header", "stamp", "nanosec"): 6,
+                           (*at, "header", "frame_id"): parent, (*at, "child_frame_id"): child,
+                           **{(*at, "transform", "translation", a): v for a, v in zip("xyz", t)},
+                           **{(*at, "transform", "rotation", a): v for a, v in zip("xyzw", q)}})
+        return self.encode(5, 6, poses), fields
+
+
+def encode_tf_message(transforms, sec: int, nanosec: int) -> bytes:
+    """CDR bytes of a TFMessage: one TransformStamped per (parent frame, child frame, translation
+    (3,) [m], rotation quaternion (x, y, z, w)), all stamped ``sec``, ``nanosec``."""
+    items = list(transforms)
+    return TfLayout([(p, c) for p, c, _, _ in items]).encode(sec, nanosec, [(t, q) for _, _, t, q in items])
+
+
 class TrajectoryDecoder:
     """Blocks of ``axis_reference`` from raw CDR: ``decode(raw)`` -> (stamp ns, joint names,
     position, velocity, acceleration (n, m) arrays). Layouts of the blocks seen so far are kept
@@ -377,71 +425,102 @@ class TrajectoryDecoder:
 
 # -- reading any message -----------------------------------------------------------------------
 class CdrReader:
-    """Sequential reader of one CDR message of either byte order; ``p`` is the offset in the
-    payload. Malformed or truncated data raise InputError."""
+    """Sequential reader of one CDR message of either byte order; ``p`` is the absolute offset of
+    the next byte. A field past the end raises struct.error (the read_* functions below turn it
+    into InputError); a malformed string raises InputError."""
 
     def __init__(self, data: bytes):
         if len(data) < HEADER or data[0] != 0 or data[1] not in (0, 1):
             raise InputError(f"not CDR: encapsulation header {bytes(data[:HEADER]).hex()!r}")
         self.data = data
         self.order = "<" if data[1] == 1 else ">"
-        self.p = 0
+        self._uint32, self._time = _SCALARS[self.order]
+        self.p = HEADER
 
     def _take(self, size: int, count: int = 1) -> int:
-        """Align to ``size``, advance over ``count`` items; the absolute offset of the first."""
-        self.p += -self.p % size
-        at = HEADER + self.p
-        self.p += size * count
-        if HEADER + self.p > len(self.data):
-            raise InputError(f"CDR message of {len(self.data)} bytes ends inside a field at byte {at}")
-        return at
+        """Align to ``size`` (relative to the payload), advance over ``count`` items; the offset of
+        the first."""
+        p = self.p
+        p += -(p - HEADER) % size
+        self.p = p + size * count
+        if self.p > len(self.data):
+            raise InputError(f"CDR message of {len(self.data)} bytes ends inside a field at byte {p}")
+        return p
 
     def uint8(self) -> int:
         return self.data[self._take(1)]
 
     def uint32(self) -> int:
-        return struct.unpack_from(self.order + "I", self.data, self._take(4))[0]
+        p = self.p
+        p += -(p - HEADER) % 4
+        self.p = p + 4
+        return self._uint32.unpack_from(self.data, p)[0]
 
     def stamp_ns(self) -> int:
         """A builtin_interfaces/Time (or Duration) in nanoseconds."""
-        return stamp_ns(*struct.unpack_from(self.order + "iI", self.data, self._take(4, 2)))
+        p = self.p
+        p += -(p - HEADER) % 4
+        self.p = p + 8
+        sec, nanosec = self._time.unpack_from(self.data, p)
+        return sec * NANOSECONDS + nanosec
 
-    def float64s(self, count: int) -> np.ndarray:
+    def float64s(self, count: int) -> tuple[float, ...]:
         if not count:
-            return np.empty(0)
-        return np.frombuffer(self.data, dtype=self.order + "f8", count=count, offset=self._take(8, count))
+            return ()
+        p = self.p
+        p += -(p - HEADER) % 8
+        self.p = p + 8 * count
+        return _doubles(self.order, count).unpack_from(self.data, p)
 
     def string(self) -> str:
         n = self.uint32()
-        if n == 0:
-            raise InputError("malformed CDR string: no terminating NUL")
-        at = self._take(1, n)
-        raw = bytes(self.data[at:at + n])
-        if raw[-1:] != b"\x00":
-            raise InputError("malformed CDR string: no terminating NUL")
+        p = self.p
+        self.p = p + n
+        raw = self.data[p:p + n]
+        if len(raw) != n or not n or raw[-1] != 0:
+            raise InputError("malformed CDR string: past the end or no terminating NUL")
         try:
-            return raw[:-1].decode("utf-8")
+            return bytes(raw[:-1]).decode("utf-8")
         except UnicodeDecodeError as error:
             raise InputError(f"malformed CDR string: {error}") from None
 
     def strings(self) -> tuple[str, ...]:
         return tuple(self.string() for _ in range(self.uint32()))
 
-    def sequence(self) -> np.ndarray:
+    def sequence(self) -> tuple[float, ...]:
         """A float64[] field."""
         return self.float64s(self.uint32())
 
 
+@functools.lru_cache(maxsize=256)
+def _doubles(order: str, count: int) -> struct.Struct:
+    return struct.Struct(f"{order}{count}d")
+
+
+_SCALARS = {order: (struct.Struct(order + "I"), struct.Struct(order + "iI")) for order in "<>"}
+
+
+def _reading(read):
+    """``read`` with a field past the end of the data reported as InputError."""
+    @functools.wraps(read)
+    def checked(data: bytes):
+        try:
+            return read(data)
+        except struct.error as error:
+            raise InputError(f"CDR message of {len(data)} bytes ends inside a field: {error}") from None
+    return checked
+
+
 @dataclass(frozen=True)
 class JointStateFields:
-    """One sensor_msgs/JointState: stamp_ns, frame_id, names and the three float64 arrays."""
+    """One sensor_msgs/JointState: stamp_ns, frame_id, names and the three float64 arrays (tuples)."""
 
     stamp_ns: int
     frame_id: str
     names: tuple
-    position: np.ndarray
-    velocity: np.ndarray
-    effort: np.ndarray
+    position: tuple
+    velocity: tuple
+    effort: tuple
 
 
 @dataclass(frozen=True)
@@ -470,19 +549,22 @@ class Diagnostic:
     values: dict
 
 
+@_reading
 def read_string(data: bytes) -> str:
     """std_msgs/String."""
     return CdrReader(data).string()
 
 
+@_reading
 def read_pose_stamped(data: bytes) -> tuple[int, str, tuple]:
     """geometry_msgs/PoseStamped: (stamp_ns, frame_id, (px, py, pz, qx, qy, qz, qw))."""
     r = CdrReader(data)
     stamp = r.stamp_ns()
     frame = r.string()
-    return stamp, frame, tuple(r.float64s(7).tolist())
+    return stamp, frame, r.float64s(7)
 
 
+@_reading
 def read_joint_state(data: bytes) -> JointStateFields:
     """sensor_msgs/JointState."""
     r = CdrReader(data)
@@ -492,6 +574,7 @@ def read_joint_state(data: bytes) -> JointStateFields:
     return JointStateFields(stamp, frame, names, r.sequence(), r.sequence(), r.sequence())
 
 
+@_reading
 def read_trajectory(data: bytes) -> Trajectory:
     """trajectory_msgs/JointTrajectory; InputError (a ValueError) if it does not parse or its
     points have arrays of unequal lengths."""
@@ -500,7 +583,7 @@ def read_trajectory(data: bytes) -> Trajectory:
     frame = r.string()
     names = r.strings()
     count = r.uint32()
-    arrays: list[list[np.ndarray]] = [[], [], []]
+    arrays: list[list[tuple]] = [[], [], []]
     time_ns = np.empty(count, dtype=np.int64)
     for i in range(count):
         for field in arrays:                        # positions, velocities, accelerations
@@ -509,12 +592,13 @@ def read_trajectory(data: bytes) -> Trajectory:
         time_ns[i] = r.stamp_ns()
     stacked = []
     for field in arrays:
-        if len({a.size for a in field}) > 1:
+        if len({len(a) for a in field}) > 1:
             raise InputError("JointTrajectory points of unequal lengths")
-        stacked.append(np.vstack(field) if field else np.empty((0, 0)))
+        stacked.append(np.array(field, dtype=float).reshape(len(field), -1) if field else np.empty((0, 0)))
     return Trajectory(stamp, names, *stacked, time_ns, frame)
 
 
+@_reading
 def read_diagnostics(data: bytes) -> tuple[int, tuple[Diagnostic, ...]]:
     """diagnostic_msgs/DiagnosticArray: (stamp_ns, statuses)."""
     r = CdrReader(data)
@@ -563,7 +647,7 @@ class _GroupLayout(CdrReader):
         super().__init__(data)
         if self.order != "<":
             raise InputError("not little-endian CDR")
-        self.p = 8                                  # after header.stamp (int32 sec, uint32 nanosec)
+        self.p = HEADER + 8                         # after header.stamp (int32 sec, uint32 nanosec)
         self.checks: list[tuple[int, int]] = []
         self.doubles: list[tuple[int, int]] = []
         self.counts: list[int] = []
@@ -572,21 +656,21 @@ class _GroupLayout(CdrReader):
 
     def uint32(self) -> int:
         value = super().uint32()
-        self.checks.append((HEADER + self.p - 4, value))
+        self.checks.append((self.p - 4, value))
         return value
 
     def name(self) -> str:
         text = self.string()
         n = len(text.encode()) + 1
-        self.name_bytes.append((HEADER + self.p - n, n))
+        self.name_bytes.append((self.p - n, n))
         return text
 
-    def float64s(self, count: int) -> np.ndarray:
+    def float64s(self, count: int) -> tuple:
         self.counts.append(count)
         if count:
             at = self._take(8, count)
             self.doubles.append((at, count))
-        return np.empty(0)
+        return ()
 
 
 def _pose_layout(data: bytes) -> _GroupLayout:
@@ -617,7 +701,7 @@ def _decode(messages: list[bytes], layout_of) -> Batch:
         for length, members in groups.items():
             try:
                 layout = layout_of(messages[members[0]])
-            except InputError:
+            except (InputError, struct.error):
                 fallback.append(members[0])
                 pending.extend(members[1:])
                 continue

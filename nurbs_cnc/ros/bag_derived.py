@@ -29,7 +29,7 @@ from struct import error as struct_error
 
 import numpy as np
 
-from nurbs_cnc.bag import derived_messages
+from nurbs_cnc.bag import cdr, derived_messages
 from nurbs_cnc.bag.qos import QosProfile
 from nurbs_cnc.bag.writer import BagWriter, TopicInfo
 from nurbs_cnc.core.errors import InputError
@@ -42,7 +42,7 @@ _DESCRIPTION, _JOINT_STATES = "robot_description", "joint_states"
 _AXIS_REFERENCE, _TOOL_REFERENCE, _TOOL_STATE = "axis_reference", "tool_reference", "tool_state"
 TRACKING_ERROR, TOOL_ERROR = "tracking_error", "tool_error"
 TOOL_ERROR_NAMES = ("tracking", "contour", "feed", "reference_feed")
-_NS = 1_000_000_000
+_NS = cdr.NANOSECONDS
 # as tf2_ros offers them: /tf_static latched, /tf a plain stream
 _STATIC_QOS = QosProfile(depth=1, reliability="reliable", durability="transient_local")
 _STREAM_QOS = QosProfile(depth=100, reliability="reliable", durability="volatile")
@@ -87,7 +87,7 @@ class TfFromJointStates:
 
     def _on_description(self, namespace: str, data: bytes, log_time: int) -> None:
         try:
-            chain = chain_from_urdf(derived_messages.decode_string(data))
+            chain = chain_from_urdf(cdr.read_string(data))
         except (InputError, ValueError) as error:
             self._warn(f"{namespace}/{_DESCRIPTION}: {error}; no /tf from it")
             return
@@ -97,7 +97,7 @@ class TfFromJointStates:
         self.chains[namespace] = movable, {}
         static = [(j.parent, j.child, *j.transform()) for j in chain.fixed]
         if static:
-            self._write(derived_messages.TF_STATIC_TOPIC, derived_messages.encode_tf_message(static, 0, 0), log_time)
+            self._write(derived_messages.TF_STATIC_TOPIC, cdr.encode_tf_message(static, 0, 0), log_time)
 
     def _on_joint_state(self, chain, data: bytes, log_time: int) -> None:
         movable, layouts = chain
@@ -109,7 +109,7 @@ class TfFromJointStates:
         key = tuple(joint.name for joint, _ in present)
         layout = layouts.get(key)
         if layout is None:
-            layout = layouts[key] = derived_messages.TfLayout([(j.parent, j.child) for j, _ in present])
+            layout = layouts[key] = cdr.TfLayout([(j.parent, j.child) for j, _ in present])
         poses = [joint.transform(positions[joint.name] * scale) for joint, scale in present]
         sec, nanosec = divmod(stamp, _NS)
         self._write(derived_messages.TF_TOPIC, layout.encode(sec, nanosec, poses), log_time)
@@ -127,9 +127,11 @@ _last_joint_state: list = [None, None]
 
 
 def _joint_state(data: bytes):
-    """decode_joint_state, once per message for all that derive from it."""
+    """(stamp [ns], names, positions) of a joint state, decoded once per message for all that
+    derive from it."""
     if _last_joint_state[0] is not data:
-        _last_joint_state[:] = [data, derived_messages.decode_joint_state(data)]
+        msg = cdr.read_joint_state(data)
+        _last_joint_state[:] = [data, (msg.stamp_ns, msg.names, msg.position)]
     return _last_joint_state[1]
 
 
@@ -179,7 +181,7 @@ class ErrorsFromStreams:
         self.writer = writer
         self.every = int(every)
         self.seen: dict[str, int] = {}
-        self.layouts: dict[tuple, derived_messages.JointStateLayout] = {}
+        self.layouts: dict[tuple, cdr.JointStateLayout] = {}
         self.window = int(window)
         self.keep = keep
         self.axis_references: dict[str, _Recent] = {}
@@ -195,7 +197,7 @@ class ErrorsFromStreams:
             elif name == _JOINT_STATES:
                 self._on_joint_state(namespace, data, log_time)
             elif name == _TOOL_REFERENCE:
-                stamp, pose = derived_messages.decode_pose_stamped(data)
+                stamp, _, pose = cdr.read_pose_stamped(data)
                 if namespace not in self.tool_references:
                     self.tool_references[namespace] = _Tips(self.keep)
                 self.tool_references[namespace].put(stamp, pose[:3])
@@ -210,11 +212,10 @@ class ErrorsFromStreams:
         return table[namespace]
 
     def _on_axis_reference(self, namespace: str, data: bytes) -> None:
-        start, names, points = derived_messages.decode_joint_trajectory(data)
-        names = tuple(names)
+        traj = cdr.read_trajectory(data)
         recent = self._recent(self.axis_references, namespace)
-        for offset, positions in points:
-            recent.put(start + offset, (names, positions))
+        for offset, positions in zip(traj.time_from_start_ns.tolist(), traj.positions.tolist()):
+            recent.put(traj.stamp_ns + offset, (traj.names, positions))
 
     def _due(self, topic: str) -> bool:
         """Every ``every``-th sample of a stream: a plot needs no more, the recorder's CPU does."""
@@ -237,7 +238,7 @@ class ErrorsFromStreams:
         self._write(f"{namespace}/{TRACKING_ERROR}", self._encode(stamp, axes, error), log_time)
 
     def _on_tool_state(self, namespace: str, data: bytes, log_time: int) -> None:
-        stamp, pose = derived_messages.decode_pose_stamped(data)
+        stamp, _, pose = cdr.read_pose_stamped(data)
         tip = pose[:3]
         previous = self.last_tip.get(namespace)
         self.last_tip[namespace] = (stamp, tip)
@@ -256,7 +257,7 @@ class ErrorsFromStreams:
     def _encode(self, stamp: int, names, values) -> bytes:
         layout = self.layouts.get(names)
         if layout is None:
-            layout = self.layouts[names] = derived_messages.JointStateLayout(names)
+            layout = self.layouts[names] = cdr.JointStateLayout(names, (len(names), 0, 0))
         return layout.encode(*divmod(stamp, _NS), values)
 
     @staticmethod

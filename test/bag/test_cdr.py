@@ -167,7 +167,7 @@ def test_whole_message_readers_equal_rclpy_in_either_byte_order(typestore, littl
             js = cdr.read_joint_state(data)
             assert (js.stamp_ns, js.frame_id, js.names) == (stamp(m.header.stamp), m.header.frame_id, tuple(m.name))
             for mine, theirs in ((js.position, m.position), (js.velocity, m.velocity), (js.effort, m.effort)):
-                assert mine.tolist() == list(theirs)
+                assert list(mine) == list(theirs)
         elif type_name.endswith("JointTrajectory"):
             traj = cdr.read_trajectory(data)
             assert (traj.stamp_ns, traj.names, traj.frame_id) == (stamp(m.header.stamp), tuple(m.joint_names), "wp")

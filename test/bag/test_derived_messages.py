@@ -1,9 +1,10 @@
-"""The recorder's own TFMessage: its CDR bytes equal the rosbags serializer's, and its schema text
-is one rosbags parses into the ROS 2 Jazzy type."""
+"""The recorder's own TFMessage: its CDR bytes (nurbs_cnc.bag.cdr) equal the rosbags serializer's,
+and its schema text is one rosbags parses into the ROS 2 Jazzy type."""
 from __future__ import annotations
 
 import numpy as np
 
+from nurbs_cnc.bag import cdr
 from nurbs_cnc.bag import derived_messages as messages_cdr
 
 
@@ -13,12 +14,12 @@ def test_the_cdr_bytes_are_those_of_an_independent_serializer(typestore):
     for i in range(4):
         q = rng.normal(size=4)
         transforms.append((f"frame_{i}", "c" * i, rng.normal(size=3).tolist(), (q / np.linalg.norm(q)).tolist()))
-    data = messages_cdr.encode_tf_message(transforms, 12, 345)
+    data = cdr.encode_tf_message(transforms, 12, 345)
     msg = typestore.deserialize_cdr(data, messages_cdr.TF_TYPE)
     assert [(t.header.frame_id, t.child_frame_id) for t in msg.transforms] == [(p, c) for p, c, _, _ in transforms]
     assert all((t.header.stamp.sec, t.header.stamp.nanosec) == (12, 345) for t in msg.transforms)
     assert bytes(typestore.serialize_cdr(msg, messages_cdr.TF_TYPE)) == data
-    empty = messages_cdr.encode_tf_message([], 0, 0)
+    empty = cdr.encode_tf_message([], 0, 0)
     again = typestore.serialize_cdr(typestore.deserialize_cdr(empty, messages_cdr.TF_TYPE), messages_cdr.TF_TYPE)
     assert bytes(again) == empty
 
@@ -37,7 +38,7 @@ def test_the_schema_text_is_the_ros2msg_layout_of_tfmessage():
 
 
 def test_a_joint_state_is_exactly_the_independent_serializers(typestore):
-    data = messages_cdr.encode_joint_state(7, 8, ("x", "yy", "c"), (0.5, -1.25, 3.0))
+    data = cdr.JointStateLayout(("x", "yy", "c"), (3, 0, 0)).encode(7, 8, (0.5, -1.25, 3.0))
     msg = typestore.deserialize_cdr(data, "sensor_msgs/msg/JointState")
     assert list(msg.name) == ["x", "yy", "c"] and msg.position.tolist() == [0.5, -1.25, 3.0]
     assert msg.velocity.size == msg.effort.size == 0 and (msg.header.stamp.sec, msg.header.stamp.nanosec) == (7, 8)

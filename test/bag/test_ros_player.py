@@ -187,6 +187,7 @@ def test_loop_plays_the_bag_again(tmp_path, cdr, processes, wait_json):
 def test_a_recorded_tf_plays_the_rest_here_and_is_refused_when_asked_for(tmp_path, cdr, processes, wait_json):
     """A run's bag holds /tf (tf2_msgs, no wheel here): played whole, the rest goes out and a warning
     names /tf; asked for by name, the player says it cannot play it."""
+    from nurbs_cnc.bag import cdr as bag_cdr
     from nurbs_cnc.bag import derived_messages
 
     recorded = [r for r in _bag(tmp_path / "bag", cdr, n=12) if r[0] == "/p/a"]
@@ -197,7 +198,7 @@ def test_a_recorded_tf_plays_the_rest_here_and_is_refused_when_asked_for(tmp_pat
                                    definition=derived_messages.tf_definition()))
         for message in reader.messages(topics=["/p/a"]):
             writer.write("/p/a", message.data, message.log_time_ns)
-            writer.write("/tf", derived_messages.encode_tf_message([("a", "b", (1, 2, 3), (0, 0, 0, 1))], 0, 0),
+            writer.write("/tf", bag_cdr.encode_tf_message([("a", "b", (1, 2, 3), (0, 0, 0, 1))], 0, 0),
                          message.log_time_ns)
     out, subscriber = _subscriber(processes, tmp_path, TOPICS[:1], len(recorded))
     player = processes.start("bag", "play", with_tf, "--wait-for-subscribers", 30, "--delay", 0.3, "--rate", 4,

@@ -13,6 +13,7 @@ from nurbs_cnc.bag.cdr import (
     JointStateLayout,
     JointTrajectoryLayout,
     PoseStampedLayout,
+    TfLayout,
     TrajectoryDecoder,
 )
 from nurbs_cnc.ros.bag_bridge import check_layout
@@ -116,7 +117,8 @@ def test_effort_lookup_finds_the_axis_or_nothing():
     assert layouts.lookup(serialize_message(JointState(name=["x", "y"], effort=[1.0, 2.0]))) is None
 
 
-@pytest.mark.parametrize("make", ["joint_states", "effort", "velocity_only", "pose", "pose_unframed", "trajectory"])
+@pytest.mark.parametrize("make", ["joint_states", "effort", "velocity_only", "positions_only", "pose", "pose_unframed",
+                                  "trajectory", "tf"])
 def test_encoded_messages_are_the_canonical_cdr_with_zeroed_padding(make):
     """What the graph publishes is byte for byte what an independent serializer (rosbags, which
     zeroes padding) writes for the same message: no stale heap bytes reach the wire or the bags."""
@@ -128,7 +130,12 @@ def test_encoded_messages_are_the_canonical_cdr_with_zeroed_padding(make):
         "velocity_only": lambda: (JointStateLayout(["x", "yy", "zzz"], (0, 3, 1)).encode(1, 2, velocity=(1, 2, 3),
                                                                                     effort=(4,)),
                                   "sensor_msgs/msg/JointState"),
+        "positions_only": lambda: (JointStateLayout(["x", "yy", "c"], (3, 0, 0)).encode(1, 2, (0.5, -1.0, 2.0)),
+                                   "sensor_msgs/msg/JointState"),
         "pose": lambda: (PoseStampedLayout("workpiece").encode(5, 6, rng.normal(size=7)), "geometry_msgs/msg/PoseStamped"),
+        "tf": lambda: (TfLayout([("world", "x"), ("x", "c_link")]).encode(
+            1, 2, [(rng.normal(size=3), (0.0, 0.0, 0.6, 0.8)), (rng.normal(size=3), (0.0, 0.0, 0.0, 1.0))]),
+            "tf2_msgs/msg/TFMessage"),
         "pose_unframed": lambda: (PoseStampedLayout("").encode(5, 6, rng.normal(size=7)), "geometry_msgs/msg/PoseStamped"),
         "trajectory": lambda: (JointTrajectoryLayout(["x", "yy", "c"], 3, 1_000_000, "w").encode(
             1, 2, *rng.normal(size=(3, 3, 3))), "trajectory_msgs/msg/JointTrajectory"),

@@ -112,12 +112,12 @@ class ServoController(Node):
             j = self._joint_index
             return sec, nsec, layout.values(raw, 0)[j], layout.values(raw, 1)[j]
         msg = cdr.read_joint_state(raw)
-        if self.axis not in msg.names or not msg.position.size == msg.velocity.size == len(msg.names):
+        if self.axis not in msg.names or not len(msg.position) == len(msg.velocity) == len(msg.names):
             raise InputError(f"joint names {list(msg.names)} lack {self.axis!r} or its position and velocity")
         j = msg.names.index(self.axis)
         self._joint_index = j
-        self._joints = check_layout(cdr.JointStateLayout(msg.names, (msg.position.size, msg.velocity.size,
-                                                                     msg.effort.size)))
+        self._joints = check_layout(cdr.JointStateLayout(msg.names, (len(msg.position), len(msg.velocity),
+                                                                     len(msg.effort))))
         sec, nsec = divmod(msg.stamp_ns, cdr.NANOSECONDS)
         return sec, nsec, float(msg.position[j]), float(msg.velocity[j])
 
