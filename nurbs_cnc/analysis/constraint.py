@@ -8,15 +8,14 @@ from __future__ import annotations
 
 from nurbs_cnc.analysis.data import RunData
 from nurbs_cnc.core.errors import NurbsCncError
+from nurbs_cnc.core.feed import FeedLimits
+from nurbs_cnc.pipeline.program import feed_constraint_curve
 
 __all__ = ["constraint_curve_of"]
 
 
 def constraint_curve_of(data: RunData):
     """(ConstraintCurve or None, note or None) for ``data``'s toolpath, feed limits and machine."""
-    from nurbs_cnc.core.feed import FeedLimits
-    from nurbs_cnc.pipeline.program import feed_constraint_curve
-
     if data.toolpath is None or data.feed is None or not data.feed.limits:
         return None, "constraint curve not drawn: the run carries no toolpath or no feed limits"
     limits = dict(data.feed.limits)

@@ -11,7 +11,10 @@ from typing import Any
 import numpy as np
 
 from nurbs_cnc.core.errors import InputError
-from nurbs_cnc.core.machine import Machine
+from nurbs_cnc.core.machine import Machine, load_machine
+from nurbs_cnc.io.feed_document import FeedDocument
+from nurbs_cnc.pipeline.config import RunConfig
+from nurbs_cnc.pipeline.program import feed_limits
 
 __all__ = ["Coverage", "DiagnosticEvent", "RunData"]
 
@@ -152,11 +155,6 @@ class RunData:
     def from_offline(cls, result, program=None) -> "RunData":
         """From an :class:`nurbs_cnc.pipeline.OfflineResult` (and its RunProgram, for the
         documents and the machine); the machine comes from ``result.config`` otherwise."""
-        from nurbs_cnc.core.machine import load_machine
-        from nurbs_cnc.io.feed_document import FeedDocument
-        from nurbs_cnc.pipeline.config import RunConfig
-        from nurbs_cnc.pipeline.program import feed_limits
-
         if program is not None:
             machine, toolpath = program.machine, program.toolpath
             limits = feed_limits(machine, RunConfig.from_mapping(result.config)).to_dict() if result.config else None

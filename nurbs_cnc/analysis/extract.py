@@ -30,6 +30,8 @@ from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.core.kinematics import kinematics_for, kinematics_for_path
 from nurbs_cnc.core.kinematics.quaternion import axis_from_quaternion
 from nurbs_cnc.core.machine import Machine, load_machine
+from nurbs_cnc.io.feed_document import FeedDocument
+from nurbs_cnc.io.toolpath_document import ToolpathDocument
 
 __all__ = ["ROLES", "BagRun", "extract_run", "resolve_topics"]
 
@@ -401,8 +403,6 @@ def extract_run(bag, *, machine=None, namespace: str | None = None, cycle: int |
     was killed is read up to its last complete chunk). ``machine``: name, path or Machine
     (default: the one the run state or the feed profile names). ``cycle``: which cycle of a
     bag that recorded several cycle starts (default: the last)."""
-    from nurbs_cnc.io.feed_document import FeedDocument
-    from nurbs_cnc.io.toolpath_document import ToolpathDocument
 
     run, raw = _read(bag, namespace)
     run, raw, cycle_note = _select_cycle(run, raw, cycle)

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from nurbs_cnc.analysis.data import Coverage, RunData
+from nurbs_cnc.core.control.contour import contour_error
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.core.interpolation.fluctuation import FeedFluctuation, feed_fluctuation
 from nurbs_cnc.pipeline.metrics import polyline_distance, run_metrics
@@ -322,8 +323,6 @@ def compute_metrics(data: RunData, *, settle_tolerance_mm: float = 1e-3,
              "tool_tip_tracking_error": float(t[np.argmax(tip)]),
              "contour_error": float(t[np.argmax(contour_distance(data))])}
     if data.machine.kinematics == "xy_table":
-        from nurbs_cnc.core.control.contour import contour_error
-
         eps = contour_error(data.axis_reference[:, :2], data.actual[:, :2], data.axis_reference_velocity[:, :2])
         peaks["contour_error_eq_4_95"] = float(t[np.argmax(np.abs(eps))])
     notes = list(data.notes)

@@ -19,7 +19,11 @@ import numpy as np
 
 from nurbs_cnc.analysis.data import RunData
 from nurbs_cnc.analysis.metrics import KINDS, RunMetrics, axis_derivatives, contour_distance, tracking_error
+from nurbs_cnc.core.control.contour import contour_error
 from nurbs_cnc.core.errors import NurbsCncError
+from nurbs_cnc.core.feed import CONSTRAINTS
+
+# matplotlib is an optional extra (`pip install 'nurbs_cnc[plot]'`): imported where a figure is drawn.
 
 __all__ = ["FIGURES", "MissingPlotExtra", "plot_run", "require_matplotlib"]
 
@@ -118,7 +122,6 @@ def plot_feed(data: RunData, metrics: RunMetrics, curve, path: Path) -> Path:
     fig = _figure(11, 7.5)
     top, bottom = fig.subplots(2, 1)
     if curve is not None:
-        from nurbs_cnc.core.feed import CONSTRAINTS
 
         cap = 1.6 * float(np.max(curve.feed))
         for i, name in enumerate(CONSTRAINTS):
@@ -212,8 +215,6 @@ def plot_errors(data: RunData, metrics: RunMetrics, path: Path) -> Path:
     top.legend(loc="upper right", fontsize=8)
     bottom.plot(t, contour_distance(data) * 1e3, color="k", lw=0.8, label="distance to the reference path")
     if data.machine.kinematics == "xy_table":
-        from nurbs_cnc.core.control.contour import contour_error
-
         eps = contour_error(data.axis_reference[:, :2], data.actual[:, :2], data.axis_reference_velocity[:, :2])
         bottom.plot(t, eps * 1e3, color="C3", lw=0.8, alpha=0.8, label="contour error Eq. 4.95")
         bottom.set(title="contour error", ylabel="[um]")

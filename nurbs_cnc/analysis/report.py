@@ -14,9 +14,15 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from nurbs_cnc.analysis.constraint import constraint_curve_of
 from nurbs_cnc.analysis.data import RunData
+from nurbs_cnc.analysis.extract import extract_run
 from nurbs_cnc.analysis.metrics import LIMIT_TOLERANCE_PCT, RunMetrics, check_limit_tolerance, compute_metrics
+from nurbs_cnc.analysis.summary import render_summary
 from nurbs_cnc.core.errors import InputError
+
+# nurbs_cnc.analysis.plots is imported when figures are asked for: matplotlib is an optional extra
+# (`pip install 'nurbs_cnc[plot]'`), and --no-plots works without it.
 
 __all__ = ["ReportOptions", "ReportResult", "bag_report", "write_report"]
 
@@ -86,8 +92,6 @@ def write_report(data: RunData, output, *, plots: bool = True, settle_tolerance_
                  limit_tolerance_pct: float = LIMIT_TOLERANCE_PCT, title: str | None = None) -> ReportResult:
     """Score ``data`` and write its report into ``output``; usable on an offline run too
     (``RunData.from_offline``)."""
-    from nurbs_cnc.analysis.summary import render_summary
-
     out = Path(output)
     if out.exists() and not out.is_dir():
         raise InputError(f"report output {out} exists and is not a directory")
@@ -96,7 +100,6 @@ def write_report(data: RunData, output, *, plots: bool = True, settle_tolerance_
     figures = {}
     out.mkdir(parents=True, exist_ok=True)
     if plots:
-        from nurbs_cnc.analysis.constraint import constraint_curve_of
         from nurbs_cnc.analysis.plots import plot_run, require_matplotlib
 
         require_matplotlib()            # fail before any work if the extra is missing
@@ -118,8 +121,6 @@ def write_report(data: RunData, output, *, plots: bool = True, settle_tolerance_
 
 def bag_report(options: ReportOptions) -> ReportResult:
     """Extract the run recorded in ``options.bag`` and write its report (see module docstring)."""
-    from nurbs_cnc.analysis.extract import extract_run
-
     if options.plots:
         from nurbs_cnc.analysis.plots import require_matplotlib
 

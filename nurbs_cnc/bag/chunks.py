@@ -39,7 +39,7 @@ def chunk_records(stream: BinaryIO, index) -> bytes:
     (records_length,) = struct.unpack_from("<Q", body, position)
     position += 8
     data = body[position:position + records_length]
-    if compression == "zstd":
+    if compression == "zstd":                # the codecs are imported when a chunk needs one (lz4 is optional)
         import zstandard
 
         return zstandard.ZstdDecompressor().decompress(data, max_output_size=index.uncompressed_size)

@@ -44,7 +44,7 @@ class McapFileWriter:
         self._fsync = fsync
         self._chunk_size = chunk_size
         self._compression = compression
-        if compression == "zstd":
+        if compression == "zstd":            # the codecs are imported when asked for (lz4 is optional)
             import zstandard
 
             level = 3 if compression_level is None else compression_level

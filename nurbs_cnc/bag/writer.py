@@ -16,6 +16,7 @@ see :mod:`nurbs_cnc.bag.recovery`. The summary and ``metadata.yaml`` are written
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from importlib.metadata import version
 from pathlib import Path
 from typing import Mapping, Sequence
 
@@ -37,8 +38,6 @@ DEFAULT_CHUNK_SIZE = 768 * 1024
 
 def _library() -> str:
     try:
-        from importlib.metadata import version
-
         mcap_version = version("mcap")
     except Exception:  # noqa: BLE001 - only a label
         mcap_version = "unknown"

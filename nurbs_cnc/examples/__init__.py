@@ -4,6 +4,9 @@ A case module defines ``NAME`` (defaults to the module name), ``DESCRIPTION`` (o
 ``build()``, which returns either a :class:`~nurbs_cnc.io.toolpath_document.ToolpathDocument`
 (a ready toolpath) or the text of a CL file (data to fit). Modules whose name starts with ``_``
 are skipped.
+
+Start-up time: listing the cases imports every case module, so a case imports the fitter, io
+and scipy inside the functions that need them (``nurbs-cnc example --list`` stays fast).
 """
 from __future__ import annotations
 

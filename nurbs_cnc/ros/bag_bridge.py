@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import importlib
 
+from rclpy.duration import Duration
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 
 from nurbs_cnc.bag.cdr import FixedLayout
@@ -40,10 +42,6 @@ def qos_from_rclpy(profile) -> QosProfile:
 
 def qos_to_rclpy(profile: QosProfile):
     """A bag QoS profile as an rclpy QoSProfile (infinite/unset durations left at default)."""
-    from rclpy.duration import Duration
-    from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
-                           ReliabilityPolicy)
-
     def enum(cls, table, value, fallback):
         codes = {name: code for code, name in table.items()}
         return cls(codes[value]) if value not in ("unknown",) else fallback

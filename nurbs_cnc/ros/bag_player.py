@@ -21,9 +21,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
+from builtin_interfaces.msg import Time
+from rclpy.duration import Duration
+from rclpy.qos import QoSProfile
+from rosgraph_msgs.msg import Clock
+from std_srvs.srv import SetBool, Trigger
+
 from nurbs_cnc.bag.qos import adapt_offer_to_recorded
 from nurbs_cnc.bag.reader import BagReader
 from nurbs_cnc.core.errors import InputError
+from nurbs_cnc.ros import environment
 from nurbs_cnc.ros.bag_bridge import message_class, qos_to_rclpy
 from nurbs_cnc.ros.signals import StopOnSignal
 
@@ -121,9 +128,6 @@ class BagPlayer:
             node.get_logger().warning(f"not playing {', '.join(missing)}: message type not installed")
         self.clock_publisher = None
         if options.clock_hz is not None:
-            from rclpy.qos import QoSProfile
-            from rosgraph_msgs.msg import Clock
-
             self._clock_class = Clock
             self.clock_publisher = node.create_publisher(Clock, CLOCK_TOPIC, QoSProfile(depth=100))
         self._paused = threading.Event()
@@ -146,8 +150,6 @@ class BagPlayer:
             self._changed.notify_all()
 
     def create_services(self) -> None:
-        from std_srvs.srv import SetBool, Trigger
-
         def set_paused(request, response):
             self.set_paused(bool(request.data))
             response.success = True
@@ -257,16 +259,12 @@ class BagPlayer:
                 pass
 
     def _publish_clock(self, bag_ns: int) -> None:
-        from builtin_interfaces.msg import Time
-
         sec, nanosec = divmod(int(bag_ns), 1_000_000_000)
         self.clock_publisher.publish(self._clock_class(clock=Time(sec=sec, nanosec=nanosec)))
         self.result.clock_messages += 1
 
     def drain(self, timeout: float = 5.0) -> None:
         """Wait until reliable subscribers acknowledged everything (so the tail is not lost)."""
-        from rclpy.duration import Duration
-
         for publisher in self.publishers.values():
             publisher.wait_for_all_acked(Duration(nanoseconds=int(timeout * 1e9)))
 
@@ -276,8 +274,6 @@ class BagPlayer:
 
 def play(options: PlayOptions) -> PlayResult:
     """Start rclpy (through :mod:`nurbs_cnc.ros.environment`), play, shut down."""
-    from nurbs_cnc.ros import environment
-
     rclpy = environment.init(args=[])
     signals = StopOnSignal()
     stop = signals.event

@@ -9,6 +9,8 @@ from __future__ import annotations
 import signal
 import threading
 
+import rclpy.signals
+
 
 class StopOnSignal:
     """Installs handlers that set ``event`` on SIGINT/SIGTERM (rclpy's are uninstalled first);
@@ -16,8 +18,6 @@ class StopOnSignal:
     handlers of its own (rclpy.init, the EventsExecutor)."""
 
     def __init__(self):
-        import rclpy.signals
-
         self.event = threading.Event()
         rclpy.signals.uninstall_signal_handlers()
         self._previous = {sig: signal.signal(sig, self._handler) for sig in (signal.SIGINT, signal.SIGTERM)}
