@@ -141,13 +141,24 @@ def machine_from_mapping(raw: Mapping[str, Any], source: str = "<mapping>") -> M
     )
 
 
-def load_machine(name_or_path: str | Path) -> Machine:
-    """Load a machine by name (``config/machines/NAME.yaml``) or by path to a YAML file."""
+def machine_path(name_or_path: str | Path) -> Path:
+    """The YAML file of a machine name (``config/machines/NAME.yaml``) or path."""
     path = Path(name_or_path)
     if not path.suffix:
         path = config_path("machines", f"{name_or_path}.yaml")
     if not path.is_file():
         raise InputError(f"unknown machine {str(name_or_path)!r}; available: {', '.join(available_machines())}")
+    return path
+
+
+def load_machine(name_or_path: str | Path, *, reuse: Machine | None = None) -> Machine:
+    """Load a machine by name (``config/machines/NAME.yaml``) or by path to a YAML file.
+
+    ``reuse``: a machine the process holds already, returned as it is when it was loaded from
+    the same file (the composed graph loads its machine once for all nodes)."""
+    path = machine_path(name_or_path)
+    if reuse is not None and reuse.source and Path(reuse.source).resolve() == path.resolve():
+        return reuse
     with open(path, encoding="utf-8") as stream:
         raw = yaml.safe_load(stream)
     if not isinstance(raw, Mapping):

@@ -1,75 +1,77 @@
-"""The settings of one run, shared by the offline chain, the nodes' parameters and the launcher."""
+"""The settings of one run, shared by the offline chain, the nodes' parameters and the launcher.
+
+Each field of :class:`RunConfig` carries its declaration (nurbs_cnc.core.settings): the feed
+limits are the feed core's (nurbs_cnc.core.feed.constraints), the rest are declared here. The
+nodes' parameters, the ``simulate`` / ``run`` / ``schedule`` flags, the params-file keys and the
+README's table are generated from them.
+"""
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass, field
 from typing import Any, Mapping
 
+from nurbs_cnc.core.control.factory import CONTROLLER_TYPES
+from nurbs_cnc.core.control.feedforward import MODES
 from nurbs_cnc.core.errors import InputError
+from nurbs_cnc.core.feed.constraints import A_MAX, CHORD_ERROR, J_MAX, K_STAR, PROFILE, THESIS_CURVE, V_MAX
+from nurbs_cnc.core.kinematics._validate import BRANCHES
+from nurbs_cnc.core.settings import CommandDefault, Setting, check_fields, settings_of
 
-BRANCHES = ("auto", "positive", "negative")
-PROFILES = ("limited-jerk", "smooth")
-
-
-def _positive(value, name: str, optional: bool = False):
-    if value is None and optional:
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-        raise InputError(f"run config: {name} must be a finite number > 0, got {value!r}")
-    return float(value)
+MACHINE = Setting("machine", str, "five_axis_trt", "machine name (config/machines/NAME.yaml) or YAML path",
+                  live=False)
+# The controller factory checks these two (it also takes a spec mapping, and true / false).
+CONTROLLER = Setting("controller", str, None, "servo controller type (nurbs_cnc.core.control.factory)",
+                     choices=CONTROLLER_TYPES, live=False, unset="", unset_means="the machine's default",
+                     checked=False)
+FEEDFORWARD = Setting("feedforward", str, None, "inverse-plant feedforward of the servos (Ch. 5)", choices=MODES,
+                      live=False, unset="", unset_means="the machine's setting", flag_alone="velocity_acceleration",
+                      checked=False)
+# Every node of a graph must use the same branch (schedule, IK, re-plans): start-up only.
+BRANCH = Setting("branch", str, "auto", "A/C inverse-kinematics branch; the thesis' spiral runs on A <= 0, "
+                 "'negative'", choices=BRANCHES, live=False)
+SETTLE_TIME = Setting("settle_time", float, 0.2, "the end pose is held this long after the feed profile (the "
+                      "servos settle)", unit="s", low=0.0, aliases=("--settle",))
+EPS_MSE = Setting("eps_mse", float, 1e-12, "feed correction polynomial tolerance eps_MSE (Eq. 4.17), used when "
+                  "the toolpath has none", low=0.0, low_open=True, aliases=("--fcp-eps",), commands={
+                      "interpolate": CommandDefault(None, "the document's own feed_correction section; fitted at "
+                                                          "1e-12 when it has none")})
+QUANTIZE = Setting("quantize", bool, True, "encoder quantization of the simulated drives")
+CHECK_STROKES = Setting("check_strokes", bool, True, "stroke violations of the axis references are errors")
 
 
 @dataclass(frozen=True)
 class RunConfig:
-    """Everything a run needs besides the toolpath.
+    """Everything a run needs besides the toolpath; each field's help is its Setting's.
 
-    machine : machine name (config/machines/NAME.yaml) or path.
-    controller : controller type (see nurbs_cnc.core.control.factory) or a spec mapping; None =
-        the machine's default. feedforward : 'none' | 'velocity' | 'acceleration' |
-        'velocity_acceleration' (true = the last); None keeps the machine's setting.
-    branch : A/C branch of the inverse kinematics ('auto', 'positive', 'negative'); the thesis'
-        spiral runs on A <= 0, i.e. 'negative' (config/params/spiral_5axis.yaml).
-    settle_time : s the end pose is held after the feed profile ends (the servos settle) [s].
-    v_max, a_max, j_max : tangential feed limits [mm/s, mm/s^2, mm/s^3]; chord_error [mm] and
-        k_star [1/mm] (Eq. 4.69) are optional geometric limits; profile : transition shape.
-    thesis_curve : schedule against the thesis' constraint curve alone (transitions always at
-        A_max, J_max; Eq. 4.76-4.77), not the scale ladder (nurbs_cnc.core.feed.constraints).
-    eps_mse : FCP tolerance (Eq. 4.17), used when the toolpath has no feed_correction section.
-    quantize : encoder quantization on; check_strokes : stroke violations are errors.
+    machine : machine name or path. controller, feedforward : None keeps the machine's (a
+        controller may also be a spec mapping, see nurbs_cnc.core.control.build_axes).
+    branch : A/C branch. settle_time [s]. v_max, a_max, j_max : tangential feed limits
+        [mm/s, mm/s^2, mm/s^3], None: from the machine (FeedLimits.for_machine); chord_error [mm]
+        and k_star [1/mm] (Eq. 4.69) optional geometric limits; profile : transition shape;
+        thesis_curve : the thesis' constraint curve alone. eps_mse : FCP tolerance (Eq. 4.17).
+        quantize : encoder quantization; check_strokes : stroke violations are errors.
+    extra : free-form (Python callers only).
     """
 
-    machine: str = "five_axis_trt"
-    controller: Any = None
-    feedforward: Any = None
-    branch: str = "auto"
-    settle_time: float = 0.2
-    v_max: float = 200.0
-    a_max: float = 1000.0
-    j_max: float = 1.0e4
-    chord_error: float | None = None
-    k_star: float | None = None
-    profile: str = "limited-jerk"
-    thesis_curve: bool = False
-    eps_mse: float = 1e-12
-    quantize: bool = True
-    check_strokes: bool = True
+    machine: str = MACHINE.field()
+    controller: Any = CONTROLLER.field()
+    feedforward: Any = FEEDFORWARD.field()
+    branch: str = BRANCH.field()
+    settle_time: float = SETTLE_TIME.field()
+    v_max: float | None = V_MAX.field()
+    a_max: float | None = A_MAX.field()
+    j_max: float | None = J_MAX.field()
+    chord_error: float | None = CHORD_ERROR.field()
+    k_star: float | None = K_STAR.field()
+    profile: str = PROFILE.field()
+    thesis_curve: bool = THESIS_CURVE.field()
+    eps_mse: float = EPS_MSE.field()
+    quantize: bool = QUANTIZE.field()
+    check_strokes: bool = CHECK_STROKES.field()
     extra: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self):
-        if self.branch not in BRANCHES:
-            raise InputError(f"run config: branch must be one of {', '.join(BRANCHES)}, got {self.branch!r}")
-        if self.profile not in PROFILES:
-            raise InputError(f"run config: profile must be one of {', '.join(PROFILES)}, got {self.profile!r}")
-        if isinstance(self.settle_time, bool) or not isinstance(self.settle_time, (int, float)) \
-                or not math.isfinite(self.settle_time) or self.settle_time < 0:
-            raise InputError(f"run config: settle_time must be a finite number >= 0 [s], got {self.settle_time!r}")
-        for name in ("v_max", "a_max", "j_max", "eps_mse"):
-            object.__setattr__(self, name, _positive(getattr(self, name), name))
-        for name in ("chord_error", "k_star"):
-            object.__setattr__(self, name, _positive(getattr(self, name), name, optional=True))
-        for name in ("thesis_curve", "quantize", "check_strokes"):
-            if not isinstance(getattr(self, name), bool):
-                raise InputError(f"run config: {name} must be true or false, got {getattr(self, name)!r}")
+        check_fields(self, "run config")
 
     def controller_spec(self) -> dict | None:
         """The spec for nurbs_cnc.core.control.build_axes: type and the feedforward override."""
@@ -93,3 +95,30 @@ class RunConfig:
         if unknown:
             raise InputError(f"run config: unknown key {unknown[0]!r}; accepted: {', '.join(sorted(known))}")
         return cls(**dict(raw))
+
+    @classmethod
+    def from_parameters(cls, values: Mapping[str, Any]) -> "RunConfig":
+        """From ROS parameter / params-file values (external form: 0.0 or '' = unset); names
+        that are no run setting are skipped."""
+        return cls(**run_parameters(values))
+
+
+RUN_SETTINGS = settings_of(RunConfig)
+_BY_NAME = {s.name: s for s in RUN_SETTINGS}
+
+
+def run_setting(name: str) -> Setting:
+    return _BY_NAME[name]
+
+
+def run_parameters(values: Mapping[str, Any]) -> dict[str, Any]:
+    """RunConfig keyword arguments from external values (unknown names are skipped)."""
+    out = {}
+    for name, value in values.items():
+        setting = _BY_NAME.get(name)
+        if setting is not None:
+            try:
+                out[name] = setting.internal(value)
+            except InputError as error:
+                raise InputError(f"run config: {error}") from None
+    return out

@@ -11,7 +11,8 @@ The run-wide keys live in the wildcard section, node-specific ones under the nod
       ros__parameters: {...}
 
 :func:`run_config_from_params` reads the wildcard section (and ``/**/`` style aliases) and maps
-the parameter names (:data:`PARAMETER_KEYS`) onto :class:`RunConfig` fields.
+the parameter names (:data:`PARAMETER_KEYS`) onto :class:`RunConfig` fields
+(nurbs_cnc.pipeline.config.run_parameters: 0.0 or '' = unset, as on the nodes).
 """
 from __future__ import annotations
 
@@ -21,18 +22,12 @@ from typing import Any, Mapping
 import yaml
 
 from nurbs_cnc.core.errors import InputError
-from nurbs_cnc.pipeline.config import RunConfig
+from nurbs_cnc.pipeline.config import RUN_SETTINGS, RunConfig, run_parameters
 
-# ROS parameter name -> RunConfig field. Empty strings / zeros mean "unset" for optional ones
-# (ROS parameters have no null).
-PARAMETER_KEYS = {
-    "machine": "machine", "controller": "controller", "feedforward": "feedforward", "branch": "branch",
-    "settle_time": "settle_time", "v_max": "v_max", "a_max": "a_max", "j_max": "j_max",
-    "chord_error": "chord_error", "k_star": "k_star", "profile": "profile", "eps_mse": "eps_mse",
-    "thesis_curve": "thesis_curve",
-    "quantize": "quantize", "check_strokes": "check_strokes",
-}
-_UNSET = {"controller": "", "feedforward": "", "chord_error": 0.0, "k_star": 0.0}
+# ROS parameter name -> RunConfig field, and the value standing for "unset" of the optional ones
+# (ROS parameters have no null), both from the settings schema.
+PARAMETER_KEYS = {s.name: s.name for s in RUN_SETTINGS}
+UNSET = {s.name: s.unset for s in RUN_SETTINGS if s.unset is not None}
 _WILDCARDS = ("/**", "**")
 
 
@@ -55,25 +50,13 @@ def read_params_file(path) -> dict[str, dict[str, Any]]:
     return out
 
 
-def run_parameters(params: Mapping[str, Any]) -> dict[str, Any]:
-    """RunConfig keyword arguments from ROS parameter values (unknown names are skipped)."""
-    out = {}
-    for name, field in PARAMETER_KEYS.items():
-        if name not in params:
-            continue
-        value = params[name]
-        if name in _UNSET and value == _UNSET[name]:
-            value = None
-        out[field] = value
-    return out
-
-
 def run_config_from_params(path, **overrides) -> RunConfig:
-    """RunConfig from the wildcard section of ``path``; ``overrides`` (not None) win."""
+    """RunConfig from the wildcard section of ``path``; ``overrides`` (internal values, None =
+    unset) win."""
     sections = read_params_file(path)
     merged: dict[str, Any] = {}
     for key in _WILDCARDS:
         merged.update(sections.get(key, {}))
-    kwargs = run_parameters(merged)
-    kwargs.update({k: v for k, v in overrides.items() if v is not None})
+    kwargs = run_parameters(merged)                # names that are no run setting are skipped
+    kwargs.update(overrides)
     return RunConfig(**kwargs)

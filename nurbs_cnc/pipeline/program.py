@@ -12,7 +12,6 @@ from dataclasses import dataclass
 
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.core.feed import FeedLimits, FeedProfile
-from nurbs_cnc.core.feed.constraints import DEFAULT_SCALES
 from nurbs_cnc.core.feed.constraints import ConstraintCurve
 from nurbs_cnc.core.feed.program_schedule import ProgramScheduleResult, schedule_program
 from nurbs_cnc.core.feed.schedule import schedule_toolpath, toolpath_constraint_curve
@@ -75,15 +74,18 @@ def interpolator_of(document: ToolpathDocument, method: str = "fcp", *, eps_mse:
 
 
 def feed_limits(machine: Machine, config: RunConfig) -> FeedLimits:
-    return FeedLimits(V_max=config.v_max, A_max=config.a_max, J_max=config.j_max, chord_error=config.chord_error,
-                      Ts=machine.sample_time, k_star=config.k_star,
-                      scales=(1.0,) if config.thesis_curve else DEFAULT_SCALES)
+    """``config``'s limits on ``machine``; unset ones from its drives (FeedLimits.for_machine)."""
+    return FeedLimits.for_machine(machine, v_max=config.v_max, a_max=config.a_max, j_max=config.j_max,
+                                  chord_error=config.chord_error, k_star=config.k_star,
+                                  thesis_curve=config.thesis_curve)
 
 
-def schedule_feed(toolpath: ToolpathDocument, machine: Machine | str, config: RunConfig):
+def schedule_feed(toolpath: ToolpathDocument, machine: Machine, config: RunConfig):
     """The feed core's schedule of ``toolpath`` on ``machine`` under ``config``'s limits
     (ScheduleResult; nurbs_cnc.core.feed.schedule)."""
-    machine = machine if isinstance(machine, Machine) else load_machine(machine)
+    if not isinstance(machine, Machine):
+        raise InputError(f"schedule_feed needs a Machine (nurbs_cnc.core.machine.load_machine), "
+                         f"got {type(machine).__name__}")
     return schedule_toolpath(toolpath.spline(), toolpath.arc_length, machine, feed_limits(machine, config),
                              profile=config.profile, branch=config.branch)
 
@@ -103,11 +105,13 @@ def schedule_program_feed(program: Program, machine: Machine | str, config: RunC
                             branch=config.branch)
 
 
-def prepare_program(toolpath: ToolpathDocument, config: RunConfig, profile: FeedProfile | None = None) -> RunProgram:
-    """Attach the FCP (if missing) and schedule the feed (unless ``profile`` is given)."""
+def prepare_program(toolpath: ToolpathDocument, config: RunConfig, profile: FeedProfile | None = None,
+                    machine: Machine | None = None) -> RunProgram:
+    """Attach the FCP (if missing) and schedule the feed (unless ``profile`` is given), on
+    ``machine`` (default: loaded from ``config.machine``; the program carries it on)."""
     if not isinstance(toolpath, ToolpathDocument):
         raise InputError(f"prepare_program needs a ToolpathDocument, got {type(toolpath).__name__}")
-    machine = load_machine(config.machine)
+    machine = load_machine(config.machine, reuse=machine)
     doc = prepare_toolpath(toolpath, config.eps_mse)
     fcp = feed_correction_of(doc)
     if profile is None:

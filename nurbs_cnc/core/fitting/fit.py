@@ -27,10 +27,50 @@ from nurbs_cnc.core.fitting.lower_spline import ObjectiveWeights
 from nurbs_cnc.core.fitting.parameters import chord_lengths
 from nurbs_cnc.core.fitting.result import FitResult, IterationRecord
 from nurbs_cnc.core.fitting.tolerance_loop import FitProblem, run_tolerance_loop
+from nurbs_cnc.core.settings import Setting
 
 __all__ = ["FitOptions", "fit_toolpath", "prepare_problem"]
 
 MAX_DEGREE = 9
+
+# The fit's settings (nurbs_cnc.core.settings): the fitter node's parameters and the `fit` flags.
+# FitOptions.__post_init__ keeps its own checks (their messages name the thesis' reasons); a test
+# holds them to these declarations (test/core/fitting/test_fit_settings.py).
+_NOT_CHECKED = "not checked"
+DEGREE = Setting("degree", int, 3, "spline degree p (3: cubic)", low=1, high=MAX_DEGREE)
+TOL_POSITION = Setting("tol_position", float, 0.02, "largest point error e_max (Eq. 3.53)", unit="mm", low=0.0,
+                       low_open=True, unset=0.0, unset_means=_NOT_CHECKED)
+TOL_CHORD = Setting("tol_chord", float, 0.005, "allowed chord-error sum (Eq. 3.55), mm times parameter units over "
+                    "[0, 1]", low=0.0, low_open=True, unset=0.0, unset_means=_NOT_CHECKED)
+TOL_ORIENTATION = Setting("tol_orientation", float, 0.001, "largest orientation error e_theta_max (Eq. 3.54; "
+                          "ignored for 3-axis data)", unit="rad", low=0.0, low_open=True, unset=0.0,
+                          unset_means=_NOT_CHECKED)
+GAMMA = Setting("gamma", float, 1.0, "weight of the point error (Eq. 3.66)", low=0.0, low_open=True)
+BETA = Setting("beta", float, 1.0e3, "weight of the chord error (Eq. 3.66)", low=0.0)
+ALPHA = Setting("alpha", float, 1.0e-8, "weight of the jerk objective (Eq. 3.66); scale-dependent: lower it for "
+                "long paths or tight turns", low=0.0)
+MAX_CONTROL_POINTS = Setting("max_control_points", int, None, "cap on the control points", low=2, unset=0,
+                             unset_means="the number of data points")
+INITIAL_CONTROL_POINTS = Setting("initial_control_points", int, None, "control points the fit starts from", low=2,
+                                 unset=0, unset_means="floor((M + 1) / 20) + 1 (Sec. 3.4.1)")
+TOOL_AXIS_LENGTH = Setting("tool_axis_length", float, 10.0, "H of Eq. 3.47: how far along the tool axis the "
+                           "upper spline runs", unit="mm", low=0.0, low_open=True)
+CLOSED = Setting("closed", str, None, "closed path (C2 seam); auto: when the last point equals the first",
+                 words={"auto": None, "yes": True, "no": False})
+CLOSED_TOL = Setting("closed_tol", float, 1e-6, "first and last points this close close the path (closed: auto)",
+                     unit="mm", low=0.0, low_open=True)
+START_CONTINUITY = Setting("start_continuity", int, 2, "derivatives fixed at the start and at a closed path's "
+                           "seam (Eq. 3.20-3.21)", low=0, high=2)
+DUPLICATES = Setting("duplicates", str, "reject", "a point repeating its predecessor: reject the input or drop "
+                     "the point", choices=("reject", "drop"))
+DUPLICATE_TOL = Setting("duplicate_tol", float, 1e-9, "a chord this short repeats a point", unit="mm", low=0.0)
+INSERTIONS_PER_ITERATION = Setting("insertions_per_iteration", int, None, "nodes added per pass of the tolerance "
+                                   "loop", low=1, unset=0, unset_means="1 below 100 control points (the thesis), "
+                                   "else up to 10 % of the count")
+END_TANGENT = Setting("end_tangent", bool, False, "open paths: fix C'(u_m) too, estimated from the last points "
+                      "as the start's derivatives are (Eq. 3.20-3.21)")
+DERIVATIVE_WINDOW = Setting("derivative_window", int, 7, "points used to estimate the start (and end) "
+                            "derivatives", low=4)
 
 
 @dataclass(frozen=True)
@@ -76,25 +116,25 @@ class FitOptions:
         Points used to estimate the start derivatives (>= 4).
     """
 
-    degree: int = 3
-    tol_position: float | None = 0.02
-    tol_chord: float | None = 0.005
-    tol_orientation: float | None = 0.001
-    gamma: float = 1.0
-    beta: float = 1.0e3
-    alpha: float = 1.0e-8
-    max_control_points: int | None = None
-    initial_control_points: int | None = None
-    tool_axis_length: float = 10.0
-    closed: bool | None = None
-    closed_tol: float = 1e-6
-    start_continuity: int = 2
-    duplicates: str = "reject"
-    duplicate_tol: float = 1e-9
-    insertions_per_iteration: int | None = None
-    constraints: tuple = ()
-    end_tangent: bool = False
-    derivative_window: int = 7
+    degree: int = DEGREE.field()
+    tol_position: float | None = TOL_POSITION.field()
+    tol_chord: float | None = TOL_CHORD.field()
+    tol_orientation: float | None = TOL_ORIENTATION.field()
+    gamma: float = GAMMA.field()
+    beta: float = BETA.field()
+    alpha: float = ALPHA.field()
+    max_control_points: int | None = MAX_CONTROL_POINTS.field()
+    initial_control_points: int | None = INITIAL_CONTROL_POINTS.field()
+    tool_axis_length: float = TOOL_AXIS_LENGTH.field()
+    closed: bool | None = CLOSED.field()
+    closed_tol: float = CLOSED_TOL.field()
+    start_continuity: int = START_CONTINUITY.field()
+    duplicates: str = DUPLICATES.field()
+    duplicate_tol: float = DUPLICATE_TOL.field()
+    insertions_per_iteration: int | None = INSERTIONS_PER_ITERATION.field()
+    constraints: tuple = ()        # text form: nurbs_cnc.io.constraint_spec (CONSTRAINTS)
+    end_tangent: bool = END_TANGENT.field()
+    derivative_window: int = DERIVATIVE_WINDOW.field()
 
     def __post_init__(self):
         _integer(self.degree, "degree", 1, MAX_DEGREE)
