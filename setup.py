@@ -1,21 +1,16 @@
 """nurbs_cnc: an ament_python package that also installs with plain pip (see README)."""
+import runpy
 from glob import glob
+from pathlib import Path
 
 from setuptools import find_packages, setup
 
 PACKAGE = "nurbs_cnc"
 
 # ROS executables (lib/nurbs_cnc/<name>, found by `ros2 run nurbs_cnc <name>`); the nurbs-cnc CLI
-# goes to bin/. Each node is a thin rclpy wrapper in nurbs_cnc/ros/nodes.
-NODES = {
-    "fitter": "nurbs_cnc.ros.nodes.fitter:main",
-    "feed_scheduler": "nurbs_cnc.ros.nodes.feed_scheduler:main",
-    "interpolator": "nurbs_cnc.ros.nodes.interpolator:main",
-    "inverse_kinematics": "nurbs_cnc.ros.nodes.inverse_kinematics:main",
-    "servo_controller": "nurbs_cnc.ros.nodes.servo_controller:main",
-    "drive_plant": "nurbs_cnc.ros.nodes.drive_plant:main",
-    "bag_recorder": "nurbs_cnc.ros.nodes.bag_recorder:main",
-}
+# goes to bin/. Each node is a thin rclpy wrapper in nurbs_cnc/ros/nodes. The list is declared
+# once, in a standard-library-only module read here without importing the package.
+EXECUTABLES = runpy.run_path(str(Path(__file__).parent / PACKAGE / "ros" / "executables.py"))["EXECUTABLES"]
 
 setup(
     name=PACKAGE,
@@ -69,6 +64,6 @@ setup(
     tests_require=["pytest"],
     entry_points={
         "console_scripts": ["nurbs-cnc = nurbs_cnc.cli.main:main"]
-        + [f"{name} = {target}" for name, target in NODES.items()],
+        + [f"{e.name} = {e.entry_point}" for e in EXECUTABLES],
     },
 )

@@ -3,39 +3,42 @@
     python -m nurbs_cnc.ros.compose --axes x,y,z,a,c [--set drive_plant.realtime=true ...] \\
         --ros-args -r __ns:=/cnc --params-file run.yaml -p machine:=five_axis_trt
 
-The nodes are the same classes as the separate executables; ROS arguments apply to all of them
-(a params file's node sections still select by node name), ``--set node.param=value`` to one.
+The nodes are the same classes as the separate executables (nurbs_cnc.ros.executables); ROS
+arguments apply to all of them (a params file's node sections still select by node name),
+``--set node.param=value`` to one. The machine is loaded once and handed to every node.
 """
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 
 import yaml
+from rclpy.parameter import Parameter
+
+from nurbs_cnc.core.errors import NurbsCncError
+from nurbs_cnc.ros import environment
+from nurbs_cnc.ros.executables import GRAPH, by_name
+from nurbs_cnc.ros.spin import resolve, spin
 
 
 def build_nodes(axes, settings: dict[str, dict]):
-    from rclpy.parameter import Parameter
-
-    from nurbs_cnc.ros.nodes.drive_plant import DrivePlant
-    from nurbs_cnc.ros.nodes.feed_scheduler import FeedScheduler
-    from nurbs_cnc.ros.nodes.fitter import Fitter
-    from nurbs_cnc.ros.nodes.interpolator import Interpolator
-    from nurbs_cnc.ros.nodes.inverse_kinematics import InverseKinematics
-    from nurbs_cnc.ros.nodes.servo_controller import ServoController
+    """One node per graph executable (one servo per axis), in start order, sharing one Machine."""
 
     def overrides(node: str, extra=None):
         values = {**settings.get(node, {}), **(extra or {})}
         return [Parameter(k, value=v) for k, v in values.items()]
 
-    nodes = [Fitter(parameter_overrides=overrides("fitter")),
-             FeedScheduler(parameter_overrides=overrides("feed_scheduler")),
-             Interpolator(parameter_overrides=overrides("interpolator")),
-             InverseKinematics(parameter_overrides=overrides("inverse_kinematics"))]
-    for axis in axes:
-        name = f"servo_{axis}"
-        nodes.append(ServoController(name, parameter_overrides=overrides(name, {"axis": axis})))
-    nodes.append(DrivePlant(parameter_overrides=overrides("drive_plant")))
+    nodes, machine = [], None
+    for executable in (by_name(name) for name in GRAPH):
+        cls = getattr(importlib.import_module(executable.module), executable.node_class)
+        for name, axis in zip(executable.node_names(axes), axes if executable.axis_prefix else (None,)):
+            if axis is None:
+                node = cls(machine=machine, parameter_overrides=overrides(name))
+            else:
+                node = cls(name, machine=machine, parameter_overrides=overrides(name, {"axis": axis}))
+            machine = machine or node.machine
+            nodes.append(node)
     return nodes
 
 
@@ -51,9 +54,6 @@ def parse_settings(items) -> dict[str, dict]:
 
 
 def main(argv=None) -> int:
-    from nurbs_cnc.ros import environment
-    from nurbs_cnc.ros.spin import resolve, spin
-
     argv = list(sys.argv if argv is None else argv)
     split = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
     parser = argparse.ArgumentParser(prog="nurbs_cnc.ros.compose", description=__doc__)
@@ -61,8 +61,13 @@ def main(argv=None) -> int:
     parser.add_argument("--set", action="append", default=[], help="node.param=value for one node")
     args = parser.parse_args(argv[1:split])
     settings = parse_settings(args.set)
-    environment.init(args=argv)
-    nodes = build_nodes([a for a in args.axes.split(",") if a], settings)
+    rclpy = environment.init(args=argv)
+    try:
+        nodes = build_nodes([a for a in args.axes.split(",") if a], settings)
+    except (NurbsCncError, ValueError) as error:
+        print(f"compose: error: {error}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
     kind = resolve(nodes[-1].get_parameter("executor").value)   # the plant's `executor` parameter
     nodes[-1].get_logger().info(f"{len(nodes)} nodes, spinning ({kind} executor)")   # warms rclpy's logger
     spin(nodes, kind=kind)

@@ -19,11 +19,11 @@ def servo():
     from rclpy.parameter import Parameter
 
     from nurbs_cnc.ros import environment
-    from nurbs_cnc.ros.nodes.servo_controller import ServoController
+    from nurbs_cnc.ros.nodes.servo_controller import ServoControllerNode
 
     ctx = Context()
     environment.init(args=[], context=ctx)
-    node = ServoController("servo_x", context=ctx, parameter_overrides=[
+    node = ServoControllerNode("servo_x", context=ctx, parameter_overrides=[
         Parameter("axis", value="x"), Parameter("machine", value="five_axis_trt")])
     sent = []
 
@@ -40,10 +40,11 @@ def servo():
 
 def _fresh_stage(node):
     from nurbs_cnc.core.control import build_controller
+    from nurbs_cnc.pipeline.config import RunConfig
     from nurbs_cnc.pipeline.servo import ServoStage
-    from nurbs_cnc.ros.nodes import common
 
-    return ServoStage("x", build_controller(node.machine, "x", common.run_config(node.params).controller_spec()))
+    spec = RunConfig.from_parameters(node.params).controller_spec()
+    return ServoStage("x", build_controller(node.machine, "x", spec))
 
 
 def _run_data(seed, n=150):

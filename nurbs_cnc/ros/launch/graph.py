@@ -5,16 +5,9 @@ from dataclasses import dataclass, field
 from typing import Sequence
 
 from nurbs_cnc.bag.cdr import NAMESPACE
+from nurbs_cnc.ros.executables import EXECUTABLES, GRAPH, by_name
 
-NODE_MODULES = {
-    "fitter": "nurbs_cnc.ros.nodes.fitter",
-    "feed_scheduler": "nurbs_cnc.ros.nodes.feed_scheduler",
-    "interpolator": "nurbs_cnc.ros.nodes.interpolator",
-    "inverse_kinematics": "nurbs_cnc.ros.nodes.inverse_kinematics",
-    "servo_controller": "nurbs_cnc.ros.nodes.servo_controller",
-    "drive_plant": "nurbs_cnc.ros.nodes.drive_plant",
-    "bag_recorder": "nurbs_cnc.ros.nodes.bag_recorder",
-}
+NODE_MODULES = {e.name: e.module for e in EXECUTABLES}
 COMPOSE_MODULE = "nurbs_cnc.ros.compose"
 # What a run records: every stream and document of the contract.
 RECORDED = ("toolpath", "toolpath_path", "feed_profile", "run_state", "robot_description", "tool_reference",
@@ -65,14 +58,15 @@ class GraphSpec:
 
     def processes(self) -> list[tuple[str, str, list[str]]]:
         """(process name, module, ros args) of the separate-process graph, plant last."""
-        out = [(n, NODE_MODULES[n], self.ros_args(n)) for n in ("fitter", "feed_scheduler", "interpolator",
-                                                                 "inverse_kinematics")]
-        for axis in self.axes:
-            name = f"servo_{axis}"
-            spec = GraphSpec(self.axes, self.params_file, self.parameters,
-                             {name: {**self.node_parameters.get(name, {}), "axis": axis}})
-            out.append((name, NODE_MODULES["servo_controller"], spec.ros_args(name, node_name=name)))
-        out.append(("drive_plant", NODE_MODULES["drive_plant"], self.ros_args("drive_plant")))
+        out = []
+        for executable in (by_name(n) for n in GRAPH):
+            if not executable.axis_prefix:
+                out.append((executable.name, executable.module, self.ros_args(executable.name)))
+                continue
+            for axis, name in zip(self.axes, executable.node_names(self.axes)):
+                spec = GraphSpec(self.axes, self.params_file, self.parameters,
+                                 {name: {**self.node_parameters.get(name, {}), "axis": axis}})
+                out.append((name, executable.module, spec.ros_args(name, node_name=name)))
         return out
 
     def composed(self) -> list[str]:

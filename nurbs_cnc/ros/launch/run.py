@@ -27,10 +27,25 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import psutil
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
 from nurbs_cnc.core.errors import NurbsCncError
 from nurbs_cnc.bag.cdr import NAMESPACE
+from nurbs_cnc.core.machine import load_machine
+from nurbs_cnc.pipeline.config import run_setting
+from nurbs_cnc.pipeline.params_file import read_params_file
+from nurbs_cnc.ros import environment, qos
+from nurbs_cnc.ros.executables import by_name, graph_node_names
 from nurbs_cnc.ros.launch.graph import COMPOSE_MODULE, NODE_MODULES, GraphSpec, recorded_topics
 from nurbs_cnc.ros.launch.processes import ProcessGroup
+from nurbs_cnc.ros.nodes import common
+from nurbs_cnc.ros.nodes.parameters import WATCHDOG_TIMEOUT
 
 
 class RunError(NurbsCncError):
@@ -52,7 +67,7 @@ class RunRequest:
     log_dir: str | None = None
     ready_timeout: float = 60.0
     run_timeout: float | None = None
-    watchdog_timeout: float = 2.0
+    watchdog_timeout: float = WATCHDOG_TIMEOUT.default_for("run")
     on_running: object = None             # callback(group) once the plant runs the first cycle (tests use it)
     cycles: int = 1                       # cycle starts in the same graph, each after the last one is done
     record_answers: bool = True           # the bag holds axis_effort (else the efforts only in joint_states)
@@ -112,43 +127,25 @@ class RunOutcome:
         return "\n".join(lines)
 
 
-def _machine_axes(machine: str) -> tuple[str, ...]:
-    from nurbs_cnc.core.machine import load_machine
-
-    return load_machine(machine).axis_names
-
-
 def _resolve_machine(request: RunRequest) -> str:
     if request.machine:
         return request.machine
     if request.params_file:
-        from nurbs_cnc.pipeline.params_file import read_params_file
-
         sections = read_params_file(request.params_file)
         for key in ("/**", "**"):
             if "machine" in sections.get(key, {}):
                 return sections[key]["machine"]
-    return "five_axis_trt"
+    return run_setting("machine").default
 
 
 class _Client:
     """The launcher's own node: services, run_state, diagnostics, graph queries."""
 
     def __init__(self, domain_id: int):
-        import rclpy
-        from diagnostic_msgs.msg import DiagnosticArray
-        from rclpy.context import Context
-        from std_msgs.msg import String
-
-        from nurbs_cnc.ros import environment, qos
-        from nurbs_cnc.ros.nodes import common
-
         self.context = Context()
         environment.init(args=[], domain_id=domain_id, context=self.context)
         self.node = rclpy.create_node("launcher", namespace=NAMESPACE, context=self.context,
                                       enable_rosout=False, start_parameter_services=False)
-        from rclpy.executors import SingleThreadedExecutor
-
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.states: dict[str, dict] = {}
@@ -158,8 +155,6 @@ class _Client:
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, qos.DIAGNOSTICS)
 
     def _on_state(self, msg) -> None:
-        from nurbs_cnc.ros.nodes import common
-
         state = common.parse_state(msg.data)
         if state.get("node"):
             self.states[state["node"]] = state
@@ -217,8 +212,6 @@ class _Client:
 
 def _cpu_seconds(group: ProcessGroup) -> dict[str, float]:
     """CPU time (user + system, all threads) of each running process of the group."""
-    import psutil
-
     out = {}
     for name, pid in [("launcher", os.getpid())] + [(p.name, p.pid) for p in group.processes if p.running()]:
         try:
@@ -250,8 +243,6 @@ def _wait(client: _Client, group: ProcessGroup, what: str, ready, timeout: float
 
 def _cycle(client: _Client, group: ProcessGroup, request: RunRequest, outcome: RunOutcome, first: bool) -> dict:
     """Cycle-start the interpolator, follow the plant to done or estop; its final run_state."""
-    from std_srvs.srv import Trigger
-
     deadline = time.monotonic() + request.ready_timeout
     while True:
         response = client.call(Trigger, f"{NAMESPACE}/interpolator/cycle_start", Trigger.Request(),
@@ -302,12 +293,8 @@ def _bag_problem(recorder, died: bool, bag: Path) -> str:
 
 
 def run_graph(request: RunRequest) -> RunOutcome:
-    from std_srvs.srv import Trigger
-
-    from nurbs_cnc.ros import environment
-
     machine = _resolve_machine(request)
-    axes = _machine_axes(machine)
+    axes = load_machine(machine).axis_names             # the nodes load it in their own processes
     claim = None
     if request.domain_id is not None:
         domain_id = environment.check_domain_id(request.domain_id)
@@ -340,13 +327,12 @@ def run_graph(request: RunRequest) -> RunOutcome:
             for name, module, args in spec.processes():
                 group.start_module(name, module, args)
         client = _Client(domain_id)
-        expected = {"fitter", "feed_scheduler", "interpolator", "inverse_kinematics", "drive_plant",
-                    *(f"servo_{a}" for a in axes)}
+        expected = set(graph_node_names(axes))
         _wait(client, group, "the nodes to join the graph", lambda: expected <= client.node_names(),
               request.ready_timeout)
-        streams = {"tool_reference": {"inverse_kinematics"},
-                   "axis_reference": {"drive_plant", *(f"servo_{a}" for a in axes)},
-                   "joint_states": {f"servo_{a}" for a in axes}, "axis_effort": {"drive_plant"}}
+        servos = set(by_name("servo_controller").node_names(axes))
+        streams = {"tool_reference": {"inverse_kinematics"}, "axis_reference": {"drive_plant", *servos},
+                   "joint_states": servos, "axis_effort": {"drive_plant"}}
         if recorder is not None:
             for topic in recorded_topics(request.record_answers):
                 short = topic.rsplit("/", 1)[-1] if topic.startswith(NAMESPACE) else topic

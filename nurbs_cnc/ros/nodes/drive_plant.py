@@ -27,7 +27,8 @@ Real-time mode (``realtime``): step k + 1 is released no earlier than t0 + (k + 
 clock; overruns (answers later than their deadline) and the real-time factor go to /diagnostics
 every second.
 
-Parameters: machine, quantize, realtime, watchdog_timeout [s], resend_period [s].
+Parameters: machine, realtime, watchdog_timeout [s], resend_period [s], report_period [s],
+clock_every (start-up only), quantize (read for each run).
 """
 from __future__ import annotations
 
@@ -43,33 +44,32 @@ from trajectory_msgs.msg import JointTrajectory
 
 from nurbs_cnc.bag import cdr
 from nurbs_cnc.core.errors import InputError, NurbsCncError
+from nurbs_cnc.core.kinematics import kinematics_for
 from nurbs_cnc.core.kinematics.quaternion import quaternion_from_axis
+from nurbs_cnc.core.machine import Machine, load_machine
 from nurbs_cnc.io.urdf import machine_urdf
 from nurbs_cnc.ros import qos
 from nurbs_cnc.ros.bag_bridge import check_layout
 from nurbs_cnc.ros.diagnostics import ERROR, OK, WARN, Diagnostics
 from nurbs_cnc.ros.nodes import common
-from nurbs_cnc.ros.params import Param, declare
+from nurbs_cnc.ros.nodes.parameters import parameters_of
+from nurbs_cnc.ros.params import declare
+
+# Start-up time: the modules that import scipy (the drive plants and their stage) are imported
+# in the callbacks that need them, so the node reaches its executor without them
+# (nurbs_cnc.core._lazy).
 
 NAME = "drive_plant"
-PARAMS = common.run_params("machine", "quantize") + (
-    Param("realtime", False, "pace the steps to the wall clock"),
-    Param("watchdog_timeout", 1.0, "seconds without a complete answer before an emergency stop", 0.01, 3600.0),
-    Param("resend_period", 0.05, "seconds between re-sends of an unanswered joint state", 0.001, 10.0),
-    Param("report_period", 1.0, "seconds between real-time diagnostics", 0.01, 3600.0),
-    Param("clock_every", 10, "publish /clock every this many steps (and at the first and last)", 1, 100000),
-    common.EXECUTOR,
-)
+PARAMS = parameters_of("drive_plant")
 
 
-class DrivePlant(Node):
-    def __init__(self, **kwargs):
+class DrivePlantNode(Node):
+    """The drive plant node; ``machine``: the Machine its process loaded already (compose)."""
+
+    def __init__(self, machine: Machine | None = None, **kwargs):
         super().__init__(NAME, namespace=cdr.NAMESPACE, **kwargs)
         self.params = declare(self, PARAMS)
-        from nurbs_cnc.core.kinematics import kinematics_for
-        from nurbs_cnc.core.machine import load_machine
-
-        self.machine = load_machine(self.params["machine"])
+        self.machine = load_machine(self.params["machine"], reuse=machine)
         self.kinematics = kinematics_for(self.machine)
         self.axes = self.machine.axis_names
         self.ts_ns = cdr.sample_period_ns(self.machine.sample_time)
@@ -134,7 +134,8 @@ class DrivePlant(Node):
         from nurbs_cnc.pipeline.plant import PlantStage, ToolStateStage
 
         self.run, self.steps = run, steps
-        self.plant = PlantStage(build_plants(self.machine, quantize=self.params["quantize"]))
+        quantize = self.get_parameter("quantize").value          # live: read for each run
+        self.plant = PlantStage(build_plants(self.machine, quantize=quantize))
         self.tool = ToolStateStage(self.kinematics, steps)
         self.efforts.clear()
         self.resends = self.overruns = 0
@@ -330,7 +331,7 @@ class DrivePlant(Node):
 
 
 def main(argv=None) -> int:
-    return common.node_main(DrivePlant, argv)
+    return common.node_main(DrivePlantNode, argv)
 
 
 if __name__ == "__main__":

@@ -4,7 +4,9 @@ Subscribes ``toolpath`` (latched JSON document), publishes ``feed_profile`` (std
 latched): the versioned feed-profile document (nurbs_cnc.io.feed_document) whose
 ``source.toolpath`` is the digest of the toolpath text it was planned for.
 
-Parameters: machine, branch, v_max, a_max, j_max, chord_error, k_star, profile, thesis_curve (see README).
+Parameters: machine and branch (start-up only), v_max, a_max, j_max, chord_error, k_star,
+profile, thesis_curve (see the README's run settings). A new value of a live one re-plans the
+last toolpath, so ``ros2 param set /cnc/feed_scheduler v_max 100`` publishes a new profile.
 """
 from __future__ import annotations
 
@@ -13,39 +15,54 @@ from std_msgs.msg import String
 
 from nurbs_cnc.bag import cdr
 from nurbs_cnc.core.errors import NurbsCncError
+from nurbs_cnc.core.machine import Machine, load_machine
+from nurbs_cnc.pipeline.config import RunConfig
 from nurbs_cnc.ros import qos
 from nurbs_cnc.ros.diagnostics import ERROR, OK, Diagnostics
 from nurbs_cnc.ros.nodes import common
+from nurbs_cnc.ros.nodes.parameters import parameters_of
 from nurbs_cnc.ros.params import declare
 
-PARAMS = common.run_params("machine", "branch", "v_max", "a_max", "j_max", "chord_error", "k_star",
-                           "profile", "thesis_curve") + (common.EXECUTOR,)
+# Start-up time: the modules that import scipy (the documents and the schedule) are imported
+# in the callbacks that need them, so the node reaches its executor without them
+# (nurbs_cnc.core._lazy).
+
+PARAMS = parameters_of("feed_scheduler")
 
 
-class FeedScheduler(Node):
-    def __init__(self, **kwargs):
+class FeedSchedulerNode(Node):
+    """The feed scheduler node; ``machine``: the Machine its process loaded already (compose)."""
+
+    def __init__(self, machine: Machine | None = None, **kwargs):
         super().__init__("feed_scheduler", namespace=cdr.NAMESPACE, **kwargs)
         self.params = declare(self, PARAMS)
+        self.machine = load_machine(self.params["machine"], reuse=machine)
         self.diagnostics = Diagnostics(self)
         self.publisher = self.create_publisher(String, common.FEED_PROFILE, qos.LATCHED)
         self.create_subscription(String, common.TOOLPATH, self._on_toolpath, qos.LATCHED)
+        self.last_toolpath: str | None = None
+        self.add_post_set_parameters_callback(self._on_parameters)
+
+    def _on_parameters(self, changed) -> None:
+        if self.last_toolpath is not None and any(p.name in self.params for p in changed):
+            self._schedule(self.last_toolpath)
 
     def _on_toolpath(self, msg: String) -> None:
+        self.last_toolpath = msg.data
+        self._schedule(msg.data)
+
+    def _schedule(self, text: str) -> None:
         from nurbs_cnc.io.feed_document import FeedDocument
         from nurbs_cnc.io.toolpath_document import ToolpathDocument
         from nurbs_cnc.pipeline.program import feed_limits, schedule_feed
 
         try:
-            values = {p.name: self.get_parameter(p.name).value for p in PARAMS}
-            config = common.run_config(values)
-            toolpath = ToolpathDocument.from_json(msg.data)
-            from nurbs_cnc.core.machine import load_machine
-
-            machine = load_machine(config.machine)
-            result = schedule_feed(toolpath, machine, config)
-            document = FeedDocument.from_result(result, feed_limits(machine, config), source={
-                "id": toolpath.source.get("id", "toolpath"), "toolpath": common.digest(msg.data),
-                "machine": machine.name})
+            config = RunConfig.from_parameters({p.name: self.get_parameter(p.name).value for p in PARAMS})
+            toolpath = ToolpathDocument.from_json(text)
+            result = schedule_feed(toolpath, self.machine, config)
+            document = FeedDocument.from_result(result, feed_limits(self.machine, config), source={
+                "id": toolpath.source.get("id", "toolpath"), "toolpath": common.digest(text),
+                "machine": self.machine.name})
             self.publisher.publish(String(data=document.to_json()))
             self.diagnostics.publish(OK, "schedule", f"feed profile of {toolpath.source.get('id')!r}: "
                                      f"{result.duration:.4f} s ({result.status.value})",
@@ -55,7 +72,7 @@ class FeedScheduler(Node):
 
 
 def main(argv=None) -> int:
-    return common.node_main(FeedScheduler, argv)
+    return common.node_main(FeedSchedulerNode, argv)
 
 
 if __name__ == "__main__":

@@ -10,15 +10,16 @@ response message is the JSON fit report. A failure answers success=false with th
 the node keeps serving.
 
 Parameters: program (string), eps_mse (FCP tolerance, Eq. 4.17), path_samples (int),
-machine (kinematics for G-code A/C words), and the fit settings degree, tol_position,
-tol_chord, tol_orientation, max_control_points, initial_control_points, tool_axis_length
-(0 = unchecked / automatic), the objective weights gamma, beta, alpha (Eq. 3.66), constraints
-(';'-separated specs, nurbs_cnc.io.constraint_spec) and end_tangent. A built-in CL example
+machine (kinematics for G-code A/C words; start-up only), and every fit setting (FitOptions:
+degree, tol_position, tol_chord, tol_orientation, ..., 0 = unchecked / automatic for the
+optional ones; the README's table) with constraints (';'-separated specs,
+nurbs_cnc.io.constraint_spec); all but machine apply from the next fit. A built-in CL example
 (``program: fan``) is fitted with the settings it ships, as ``nurbs-cnc simulate`` fits it;
 the fit parameters the user sets (at launch or later) override those.
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -30,38 +31,23 @@ from std_srvs.srv import Trigger
 
 from nurbs_cnc.bag import cdr
 from nurbs_cnc.core.errors import NurbsCncError
+from nurbs_cnc.core.fitting.options import CONSTRAINTS, FitOptions
+from nurbs_cnc.core.machine import Machine, load_machine
+from nurbs_cnc.core.settings import settings_of
 from nurbs_cnc.ros import convert, qos
 from nurbs_cnc.ros.diagnostics import ERROR, OK, Diagnostics
 from nurbs_cnc.ros.nodes import common
-from nurbs_cnc.ros.params import Param, declare
+from nurbs_cnc.ros.nodes.parameters import parameters_of
+from nurbs_cnc.ros.params import declare
 
-PARAMS = (
-    Param("program", "", "CL file, toolpath JSON or example name fitted by ~/fit_toolpath"),
-    Param("eps_mse", 1e-12, "feed correction polynomial tolerance (Eq. 4.17) [u^2]", 1e-16, 1e-3),
-    Param("path_samples", 1000, "samples of the toolpath_path preview", 2, 100000),
-    Param("degree", 3, "spline degree p of the fit", 1, 9),
-    Param("tol_position", 0.02, "largest point error e_max (Eq. 3.53) [mm]; 0 = not checked", 0.0, 1e3),
-    Param("tol_chord", 0.005, "allowed chord-error sum (Eq. 3.55); 0 = not checked", 0.0, 1e3),
-    Param("tol_orientation", 0.001, "largest orientation error (Eq. 3.54) [rad]; 0 = not checked", 0.0, 3.2),
-    Param("max_control_points", 0, "control point cap; 0 = the number of data points", 0, 100000),
-    Param("initial_control_points", 0, "control points the fit starts from; 0 = the 5 % rule of Sec. 3.4.1",
-          0, 100000),
-    Param("tool_axis_length", 10.0, "H of Eq. 3.47 [mm]", 1e-6, 1e4),
-    Param("gamma", 1.0, "weight of the point error (Eq. 3.66)", 1e-12, 1e12),
-    Param("beta", 1.0e3, "weight of the chord error (Eq. 3.66)", 0.0, 1e12),
-    Param("alpha", 1.0e-8, "weight of the jerk objective (Eq. 3.66)", 0.0, 1e12),
-    Param("constraints", "", "extra equality constraints, ';'-separated: point:K[:x,y,z], tangent:K:dx,dy,dz, "
-          "derivative:K:R:x,y,z at data point K (negative: from the end)"),
-    Param("end_tangent", False, "open paths: fix C'(u_m) too, estimated from the last points like the start's "
-          "derivatives (Eq. 3.20-3.21)"),
-    common.MACHINE,
-    common.EXECUTOR,
-)
+# Start-up time: the modules that import scipy (the fit, the documents, the constraint parser) are imported
+# in the callbacks that need them, so the node reaches its executor without them
+# (nurbs_cnc.core._lazy).
 
-# The parameters that are FitOptions fields (same names); 0 means "unset" for some.
-FIT_PARAMETERS = ("degree", "tol_position", "tol_chord", "tol_orientation", "max_control_points",
-                  "initial_control_points", "tool_axis_length", "gamma", "beta", "alpha", "constraints", "end_tangent")
-_ZERO_IS_UNSET = {"tol_position", "tol_chord", "tol_orientation", "max_control_points", "initial_control_points"}
+PARAMS = parameters_of("fitter")
+# The parameters that are FitOptions fields (same names), and the text form of its constraints.
+FIT_SETTINGS = {s.name: s for s in settings_of(FitOptions) + (CONSTRAINTS,)}
+FIT_PARAMETERS = tuple(FIT_SETTINGS)
 
 
 def report_of(document) -> dict:
@@ -76,10 +62,13 @@ def report_of(document) -> dict:
     return report
 
 
-class Fitter(Node):
-    def __init__(self, **kwargs):
+class FitterNode(Node):
+    """The fit service node; ``machine``: the Machine its process loaded already (compose)."""
+
+    def __init__(self, machine: Machine | None = None, **kwargs):
         super().__init__("fitter", namespace=cdr.NAMESPACE, **kwargs)
         self.params = declare(self, PARAMS)
+        self.machine = load_machine(self.params["machine"], reuse=machine)
         # The fit parameters the user set (at launch, or later): they override a CL example's own
         # settings. rclpy keeps the launch-time overrides in no public attribute.
         self.fit_parameters_set = set(getattr(self, "_parameter_overrides", {})) & set(FIT_PARAMETERS)
@@ -96,17 +85,12 @@ class Fitter(Node):
     def _options(self, program: str = ""):
         """FitOptions from the fit parameters. A built-in CL example starts from the settings it
         ships (as ``simulate`` uses them), and only the fit parameters the user set override them."""
-        import dataclasses
-
-        from nurbs_cnc.core.fitting import FitOptions
         from nurbs_cnc.io.constraint_spec import parse_constraints
         from nurbs_cnc.pipeline.inputs import example_fit_options
 
         def option(name):
-            value = self.get_parameter(name).value
-            if name == "constraints":
-                return parse_constraints(value)
-            return (value or None) if name in _ZERO_IS_UNSET else value
+            value = FIT_SETTINGS[name].internal(self.get_parameter(name).value)
+            return parse_constraints(value) if name == "constraints" else value
 
         base = example_fit_options(program)
         if base is None:
@@ -120,8 +104,7 @@ class Fitter(Node):
         if not program:
             raise NurbsCncError("parameter 'program' is empty: set it to a CL file, toolpath JSON or example name")
         eps = self.get_parameter("eps_mse").value
-        document = load_toolpath(program, fcp_eps=eps, machine=self.get_parameter("machine").value,
-                                 options=self._options(program))
+        document = load_toolpath(program, fcp_eps=eps, machine=self.machine, options=self._options(program))
         return prepare_toolpath(document, eps)
 
     def _publish(self, document) -> dict:
@@ -180,7 +163,7 @@ class Fitter(Node):
 
 
 def main(argv=None) -> int:
-    return common.node_main(Fitter, argv)
+    return common.node_main(FitterNode, argv)
 
 
 if __name__ == "__main__":

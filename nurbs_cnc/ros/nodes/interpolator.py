@@ -14,10 +14,13 @@ becomes open-ended (``run_state`` steps = OPEN_STEPS, hold = holding / held) whi
 rests; false re-plans the rest of the path from rest with the feed core and publishes the new
 N. See nurbs_cnc.pipeline.feed_hold.
 
-Parameters: machine (for Ts), settle_time [s], lookahead (samples ahead of /clock), branch (for
-the re-plan's constraint curve).
+Parameters: machine (for Ts) and branch (for the re-plan's constraint curve), both start-up
+only; settle_time [s] (a new value re-prepares the program for the next run), lookahead
+(samples ahead of /clock).
 """
 from __future__ import annotations
+
+import threading
 
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
@@ -27,28 +30,32 @@ from std_srvs.srv import SetBool, Trigger
 
 from nurbs_cnc.bag import cdr
 from nurbs_cnc.core.errors import NurbsCncError
+from nurbs_cnc.core.feed import FeedLimits
+from nurbs_cnc.core.machine import Machine, load_machine
 from nurbs_cnc.ros import convert, qos
 from nurbs_cnc.ros.bag_bridge import check_layout
 from nurbs_cnc.ros.diagnostics import ERROR, OK, Diagnostics
 from nurbs_cnc.ros.nodes import common
-from nurbs_cnc.ros.params import Param, declare
+from nurbs_cnc.ros.nodes.parameters import parameters_of
+from nurbs_cnc.ros.params import declare
+
+# Start-up time: the modules that import scipy (the documents, the reference stage, the feed
+# hold's re-plans) are imported in the callbacks that need them, so the node reaches its executor
+# without them (nurbs_cnc.core._lazy).
 
 OPEN_STEPS = 2**31 - 1          # the sample count of a held (open-ended) run
 
-PARAMS = common.run_params("machine", "settle_time", "branch") + (
-    Param("lookahead", 300, "samples the reference runs ahead of /clock", 1, 100000),
-    common.EXECUTOR,
-)
+PARAMS = parameters_of("interpolator")
 NAME = "interpolator"
 
 
-class Interpolator(Node):
-    def __init__(self, **kwargs):
+class InterpolatorNode(Node):
+    """The interpolator node; ``machine``: the Machine its process loaded already (compose)."""
+
+    def __init__(self, machine: Machine | None = None, **kwargs):
         super().__init__(NAME, namespace=cdr.NAMESPACE, **kwargs)
         self.params = declare(self, PARAMS)
-        from nurbs_cnc.core.machine import load_machine
-
-        self.machine = load_machine(self.params["machine"])
+        self.machine = load_machine(self.params["machine"], reuse=machine)
         self.ts_ns = cdr.sample_period_ns(self.machine.sample_time)
         self.diagnostics = Diagnostics(self)
         self.reference_pub = self.create_publisher(PoseStamped, common.TOOL_REFERENCE, qos.STREAM)
@@ -70,6 +77,15 @@ class Interpolator(Node):
         self._layout = check_layout(cdr.PoseStampedLayout("workpiece"))
         self.plant_state: dict = {}
         self._state("idle")
+        self.add_post_set_parameters_callback(self._on_parameters)
+
+    def _on_parameters(self, changed) -> None:
+        """A new settle_time applies to the prepared program at once (and so to the next run)."""
+        if any(p.name == "settle_time" for p in changed):
+            try:
+                self._prepare()
+            except NurbsCncError as error:
+                self.diagnostics.publish(ERROR, "settle_time", f"cannot prepare the program: {error}")
 
     # -- documents ------------------------------------------------------------------------------
     def _state(self, state: str, **fields) -> None:
@@ -175,9 +191,6 @@ class Interpolator(Node):
         return True, f"stopping at s = {plan.s_stop:.6g} mm, at rest from t = {plan.t_stop:.6g} s"
 
     def _start_curve(self) -> None:
-        import threading
-
-        from nurbs_cnc.core.feed import FeedLimits
         from nurbs_cnc.pipeline.program import feed_constraint_curve
 
         if self.curve is not None:
@@ -232,7 +245,7 @@ class Interpolator(Node):
 
 
 def main(argv=None) -> int:
-    return common.node_main(Interpolator, argv)
+    return common.node_main(InterpolatorNode, argv)
 
 
 if __name__ == "__main__":

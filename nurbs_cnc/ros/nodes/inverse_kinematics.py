@@ -8,7 +8,8 @@ velocities and accelerations are central differences, so a block goes out when t
 pose of the next block is in. A stroke violation or bad pose publishes ``run_state`` fault
 with the reason (the plant stops the run) and an ERROR diagnostic.
 
-Parameters: machine, branch ('auto' | 'positive' | 'negative'), check_strokes.
+Parameters: machine and branch ('auto' | 'positive' | 'negative'), start-up only;
+check_strokes (read at each run's start).
 """
 from __future__ import annotations
 
@@ -19,25 +20,29 @@ from trajectory_msgs.msg import JointTrajectory
 
 from nurbs_cnc.bag import cdr
 from nurbs_cnc.core.errors import InputError, NurbsCncError
+from nurbs_cnc.core.kinematics import kinematics_for
 from nurbs_cnc.core.kinematics.quaternion import axis_from_quaternion
+from nurbs_cnc.core.machine import Machine, load_machine
+from nurbs_cnc.pipeline.axis_reference import AxisReferenceStage
+from nurbs_cnc.pipeline.blocks import BLOCK
 from nurbs_cnc.ros import qos
 from nurbs_cnc.ros.bag_bridge import check_layout
 from nurbs_cnc.ros.diagnostics import ERROR, Diagnostics
 from nurbs_cnc.ros.nodes import common
+from nurbs_cnc.ros.nodes.parameters import parameters_of
 from nurbs_cnc.ros.params import declare
 
-PARAMS = common.run_params("machine", "branch", "check_strokes") + (common.EXECUTOR,)
+PARAMS = parameters_of("inverse_kinematics")
 NAME = "inverse_kinematics"
 
 
-class InverseKinematics(Node):
-    def __init__(self, **kwargs):
+class InverseKinematicsNode(Node):
+    """The inverse kinematics node; ``machine``: the Machine its process loaded already (compose)."""
+
+    def __init__(self, machine: Machine | None = None, **kwargs):
         super().__init__(NAME, namespace=cdr.NAMESPACE, **kwargs)
         self.params = declare(self, PARAMS)
-        from nurbs_cnc.core.kinematics import kinematics_for
-        from nurbs_cnc.core.machine import load_machine
-
-        self.machine = load_machine(self.params["machine"])
+        self.machine = load_machine(self.params["machine"], reuse=machine)
         self.kinematics = kinematics_for(self.machine)
         self.ts = self.machine.sample_time
         self.ts_ns = cdr.sample_period_ns(self.ts)
@@ -54,8 +59,6 @@ class InverseKinematics(Node):
         self.faulted = False
 
     def _on_state(self, msg: String) -> None:
-        from nurbs_cnc.pipeline.axis_reference import AxisReferenceStage
-
         state = common.parse_state(msg.data)
         if state.get("node") != "interpolator" or state.get("state") not in ("running", "done"):
             return
@@ -68,8 +71,8 @@ class InverseKinematics(Node):
         if run <= self.run:
             return
         self.run, self.faulted = run, False
-        self.stage = AxisReferenceStage(self.kinematics, self.ts, int(state["steps"]),
-                                        branch=self.params["branch"], check_strokes=self.params["check_strokes"])
+        self.stage = AxisReferenceStage(self.kinematics, self.ts, int(state["steps"]), branch=self.params["branch"],
+                                        check_strokes=self.get_parameter("check_strokes").value)   # live: per run
         self._flush()                           # poses of this run may already be here
 
     def _on_pose(self, raw: bytes) -> None:
@@ -89,8 +92,6 @@ class InverseKinematics(Node):
         self._flush()
 
     def _flush(self) -> None:
-        from nurbs_cnc.pipeline.blocks import BLOCK
-
         stage = self.stage
         if stage is None or self.faulted or stage.done:
             return
@@ -126,7 +127,7 @@ class InverseKinematics(Node):
 
 
 def main(argv=None) -> int:
-    return common.node_main(InverseKinematics, argv)
+    return common.node_main(InverseKinematicsNode, argv)
 
 
 if __name__ == "__main__":

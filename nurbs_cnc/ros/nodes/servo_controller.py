@@ -11,7 +11,8 @@ reset by the step-0 joint state that follows the plant's ``run_state`` running (
 just before it, from the plant's process). So a second cycle start works whatever the order
 in which references, run states and joint states arrive (test/ros/test_servo_runs.py).
 
-Parameters: axis, machine, controller, feedforward (see README).
+Parameters: axis, machine, controller, feedforward (see README), all start-up only: the
+controller is built once, so a running servo refuses a new one (read-only parameters).
 """
 from __future__ import annotations
 
@@ -21,29 +22,31 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
 from nurbs_cnc.bag import cdr
+from nurbs_cnc.core.control import build_controller
 from nurbs_cnc.core.errors import InputError
+from nurbs_cnc.core.machine import Machine, load_machine
+from nurbs_cnc.pipeline.config import RunConfig
+from nurbs_cnc.pipeline.servo import ServoStage
 from nurbs_cnc.ros import qos
 from nurbs_cnc.ros.bag_bridge import check_layout
 from nurbs_cnc.ros.diagnostics import ERROR, Diagnostics
 from nurbs_cnc.ros.nodes import common
-from nurbs_cnc.ros.params import Param, declare
+from nurbs_cnc.ros.nodes.parameters import parameters_of
+from nurbs_cnc.ros.params import declare
 
-PARAMS = (Param("axis", "x", "machine axis this servo drives", read_only=True),) + common.run_params(
-    "machine", "controller", "feedforward") + (common.EXECUTOR,)
+PARAMS = parameters_of("servo_controller")
 
 
-class ServoController(Node):
-    def __init__(self, node_name: str | None = None, **kwargs):
+class ServoControllerNode(Node):
+    """One axis' servo node; ``machine``: the Machine its process loaded already (compose)."""
+
+    def __init__(self, node_name: str | None = None, machine: Machine | None = None, **kwargs):
         super().__init__(node_name or "servo_controller", namespace=cdr.NAMESPACE, **kwargs)
         self.params = declare(self, PARAMS)
-        from nurbs_cnc.core.control import build_controller
-        from nurbs_cnc.core.machine import load_machine
-        from nurbs_cnc.pipeline.servo import ServoStage
-
-        self.machine = load_machine(self.params["machine"])
+        self.machine = load_machine(self.params["machine"], reuse=machine)
         self.axis = self.params["axis"]
         self.machine.axis(self.axis)                 # unknown axis -> InputError naming the axes
-        config = common.run_config(self.params)
+        config = RunConfig.from_parameters(self.params)
         self.stage = ServoStage(self.axis, build_controller(self.machine, self.axis, config.controller_spec()))
         self.ts_ns = cdr.sample_period_ns(self.machine.sample_time)
         self.diagnostics = Diagnostics(self)
@@ -161,7 +164,7 @@ class ServoController(Node):
 
 
 def main(argv=None) -> int:
-    return common.node_main(ServoController, argv)
+    return common.node_main(ServoControllerNode, argv)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,55 @@
+"""The parameters of every node, as settings (nurbs_cnc.core.settings): the run settings a node
+uses (RunConfig's, one declaration each), the fit settings (FitOptions'), and the few that only
+one node has, declared here. No rclpy: the README's tables are generated from this module
+(nurbs_cnc.cli.settings_tables); nurbs_cnc.ros.params turns the settings into ROS parameters.
+"""
+from __future__ import annotations
+
+from nurbs_cnc.core.fitting import FitOptions
+from nurbs_cnc.core.settings import Setting, settings_of
+from nurbs_cnc.io.constraint_spec import CONSTRAINTS
+from nurbs_cnc.pipeline.config import run_setting
+
+__all__ = ["NODE_PARAMETERS", "node_settings", "parameters_of"]
+
+EXECUTOR = Setting("executor", str, "auto", "executor of the node's process: auto = events for a node of its own, "
+                   "waitset for the composed graph (nurbs_cnc.ros.spin)",
+                   choices=("auto", "waitset", "events", "single"), live=False)
+PROGRAM = Setting("program", str, "", "CL file, toolpath JSON or example name that ~/fit_toolpath fits")
+PATH_SAMPLES = Setting("path_samples", int, 1000, "samples of the toolpath_path preview", low=2, high=100000)
+LOOKAHEAD = Setting("lookahead", int, 300, "samples the reference runs ahead of /clock", low=1, high=100000)
+AXIS = Setting("axis", str, "x", "machine axis this servo drives", live=False)
+REALTIME = Setting("realtime", bool, False, "pace the steps to the wall clock", live=False)
+WATCHDOG_TIMEOUT = Setting("watchdog_timeout", float, 1.0, "time without a complete answer (or axis reference) "
+                           "before an emergency stop", unit="s", low=0.01, high=3600.0, live=False)
+RESEND_PERIOD = Setting("resend_period", float, 0.05, "time between re-sends of an unanswered joint state", unit="s",
+                        low=0.001, high=10.0, live=False)
+REPORT_PERIOD = Setting("report_period", float, 1.0, "time between real-time diagnostics", unit="s", low=0.01,
+                        high=3600.0, live=False)
+CLOCK_EVERY = Setting("clock_every", int, 10, "publish /clock every this many steps (and at the first and last)",
+                      low=1, high=100000, live=False)
+
+
+def _run(*names: str) -> tuple[Setting, ...]:
+    return tuple(run_setting(n) for n in names)
+
+
+NODE_PARAMETERS: dict[str, tuple[Setting, ...]] = {
+    "fitter": (PROGRAM, run_setting("eps_mse"), PATH_SAMPLES, *settings_of(FitOptions), CONSTRAINTS,
+               run_setting("machine"), EXECUTOR),
+    "feed_scheduler": _run("machine", "branch", "v_max", "a_max", "j_max", "chord_error", "k_star", "profile",
+                           "thesis_curve") + (EXECUTOR,),
+    "interpolator": _run("machine", "settle_time", "branch") + (LOOKAHEAD, EXECUTOR),
+    "inverse_kinematics": _run("machine", "branch", "check_strokes") + (EXECUTOR,),
+    "servo_controller": (AXIS,) + _run("machine", "controller", "feedforward") + (EXECUTOR,),
+    "drive_plant": _run("machine", "quantize") + (REALTIME, WATCHDOG_TIMEOUT, RESEND_PERIOD, REPORT_PERIOD,
+                                                  CLOCK_EVERY, EXECUTOR),
+}
+
+
+def parameters_of(executable: str) -> tuple[Setting, ...]:
+    return NODE_PARAMETERS[executable]
+
+
+def node_settings(executable: str) -> dict[str, Setting]:
+    return {s.name: s for s in NODE_PARAMETERS[executable]}
