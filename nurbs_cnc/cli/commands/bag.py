@@ -8,6 +8,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+HELP = "inspect, replay and repair recorded MCAP bags"
+
 
 def _info_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("bag", help="bag directory (or its .mcap file)")
@@ -94,7 +96,7 @@ VERBS = {
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
-        "bag", help="inspect, replay and repair recorded MCAP bags",
+        "bag", help=HELP,
         description="Inspect, replay and repair rosbag2-compatible MCAP bags. Record with "
                     "`python -m nurbs_cnc.ros.nodes.bag_recorder --ros-args -p output:=DIR -p all:=true`.")
     verbs = parser.add_subparsers(dest="verb", metavar="VERB", required=True)

@@ -10,11 +10,12 @@ from nurbs_cnc.cli.commands.run import add_graph_arguments, check_outputs, param
 
 DEMO_PROGRAM = "spiral"        # CL data: the fitter fits it in the run
 DEMO_PARAMS = "spiral_5axis.yaml"
+HELP = "run the built-in 5-axis spiral on the node graph"
 
 
 def register(subparsers) -> None:
-    parser = subparsers.add_parser("demo", help="run the built-in 5-axis spiral on the node graph", description=__doc__)
-    add_graph_arguments(parser)
+    parser = subparsers.add_parser("demo", help=HELP, description=__doc__)
+    add_graph_arguments(parser, "demo", params_file=f"config/params/{DEMO_PARAMS}")
     parser.set_defaults(func=handler)
 
 
@@ -29,7 +30,7 @@ def handler(args) -> int:
         args.report = f"{args.bag.rstrip('/')}-report"
     check_outputs(args)
     outcome = run_graph(RunRequest(machine=args.machine, program=DEMO_PROGRAM, params_file=params_file,
-                                   parameters=parameters(args), bag=args.bag, realtime=args.realtime,
+                                   parameters=parameters(args, "demo"), bag=args.bag, realtime=args.realtime,
                                    single_process=args.single_process, log_dir=args.log_dir, cycles=args.cycles))
     code = report(outcome, args.json)
     write_run_report(outcome, args)

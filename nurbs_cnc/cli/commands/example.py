@@ -8,10 +8,12 @@ from __future__ import annotations
 import argparse
 import sys
 
+HELP = "write a built-in seed case (toolpath document or CL file)"
+
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
-        "example", help="write a built-in seed case (toolpath document or CL file)",
+        "example", help=HELP,
         description="Write a built-in seed case: a toolpath document (JSON) or a CL file.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     parser.add_argument("name", nargs="?", help="case name (see --list)")

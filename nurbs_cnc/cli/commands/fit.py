@@ -7,85 +7,57 @@ feed-mode changes split it; lines and arcs stay exact; runs of short CAM blocks 
 the same options and checked against the programmed path between points. A program that is a
 single fitted path is written as a version-1 document, any other as a version-2 program
 document. Files are written atomically: bad input leaves no file. A tolerance given as ``none``
-is not checked.
+is not checked. The fit flags are the fitter's settings (FitOptions' fields, the fitter node's
+parameters of the same names).
 """
 from __future__ import annotations
 
-import argparse
+# Start-up time: `nurbs-cnc --help` imports every command module (nurbs_cnc.cli.main), so the
+# heavy modules (numpy, scipy, the settings schema behind the flags) are imported in functions.
 import re
 import sys
 
-
-def _tolerance(text: str):
-    if text.strip().lower() in ("none", "off"):
-        return None
-    try:
-        return float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number or 'none', got {text!r}") from None
+HELP = "fit a CL file, or segment and fit an NC program (G-code, APT/CLDATA, CSV)"
 
 
 def register(subparsers) -> None:
+    from nurbs_cnc.cli.options import add_settings
+    from nurbs_cnc.core.fitting.options import CONSTRAINTS, FitOptions
+    from nurbs_cnc.core.settings import settings_of
+    from nurbs_cnc.pipeline.config import run_setting
+
     parser = subparsers.add_parser(
-        "fit", help="fit a CL file, or segment and fit an NC program (G-code, APT/CLDATA, CSV)",
+        "fit", help=HELP,
         description="Fit a double-spline NURBS toolpath to CL data (thesis Ch. 3), or read, segment and fit a "
-                    "whole NC program, and write the toolpath / program document.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+                    "whole NC program, and write the toolpath / program document. The fit flags are the fitter "
+                    "node's parameters of the same names.")
     parser.add_argument("cl_file", metavar="PROGRAM", help="CSV CL points (x y z [i j k]), APT/CLDATA (.apt, .cls, "
                         "NX CLSF), G-code (.nc, .ngc, .tap; G0-G3, A C or I J K tool axes); the format is read from "
                         "the content")
     parser.add_argument("-o", "--output", metavar="FILE", required=True, help="toolpath document to write (JSON)")
     parser.add_argument("--format", choices=("csv", "apt", "gcode"), default=None,
-                        help="CL format; None: from the extension or the content")
+                        help="CL format (default: from the extension or the content)")
     parser.add_argument("--units", choices=("mm", "inch"), default=None,
-                        help="units of a CSV file without a units comment")
-    parser.add_argument("--machine", default="five_axis_trt", help="machine whose kinematics convert G-code A/C words")
+                        help="units of a CSV file without a units comment (default: mm)")
+    add_settings(parser, [run_setting("machine")], command="fit")
     program = parser.add_argument_group("programs (G-code, APT)")
     program.add_argument("--tcp", action="store_true", help="tool-centre-point mode from the start (as after G43.4)")
     program.add_argument("--arc-radius-tolerance", type=float, default=0.01, metavar="MM",
-                         help="largest start/end radius difference of an arc")
+                         help="largest start/end radius difference of an arc (default: 0.01)")
     program.add_argument("--corner-angle", type=float, default=30.0, metavar="DEG",
-                         help="largest turn inside a fitted run; above it a vertex is a corner (the feed stops)")
+                         help="largest turn inside a fitted run; above it a vertex is a corner (the feed stops) "
+                              "(default: 30)")
     program.add_argument("--corner-tolerance", type=float, default=0.05, metavar="MM",
-                         help="largest rounding of a vertex a fit may make, (l/2) tan(turn/4)")
+                         help="largest rounding of a vertex a fit may make, (l/2) tan(turn/4) (default: 0.05)")
     program.add_argument("--tangent-angle", type=float, default=0.1, metavar="DEG",
-                         help="largest turn between segments the feed runs through without stopping")
-    fit = parser.add_argument_group("fit (thesis Sec. 3.4)")
-    fit.add_argument("--degree", type=int, default=3, help="spline degree p")
-    fit.add_argument("--tol-position", type=_tolerance, default=0.02, metavar="MM",
-                     help="largest point error e_max (Eq. 3.53), mm, or none")
-    fit.add_argument("--tol-chord", type=_tolerance, default=0.005, metavar="Q",
-                     help="chord-error sum (Eq. 3.55), or none")
-    fit.add_argument("--tol-orientation", type=_tolerance, default=0.001, metavar="RAD",
-                     help="largest orientation error (Eq. 3.54), rad, or none")
-    fit.add_argument("--gamma", type=float, default=1.0, help="point-error weight (Eq. 3.66)")
-    fit.add_argument("--beta", type=float, default=1.0e3, help="chord-error weight (Eq. 3.66)")
-    fit.add_argument("--alpha", type=float, default=1.0e-8,
-                     help="jerk weight (Eq. 3.66); scale-dependent: int |C_uuu|^2 du grows with the path length")
-    fit.add_argument("--max-control-points", type=int, default=None, metavar="N",
-                     help="cap on the control points; None: the number of points")
-    fit.add_argument("--initial-control-points", type=int, default=None, metavar="N",
-                     help="start count; None: floor((M+1)/20) + 1 (Sec. 3.4.1)")
-    fit.add_argument("--insertions-per-iteration", type=int, default=None, metavar="N",
-                     help="nodes added per pass; None: 1 below 100 control points, else up to 10%% of the count")
-    fit.add_argument("--tool-axis-length", type=float, default=10.0, metavar="MM", help="H of Eq. 3.47")
-    fit.add_argument("--closed", choices=("auto", "yes", "no"), default="auto",
-                     help="closed path (C2 seam); auto: when the last point equals the first")
-    fit.add_argument("--start-continuity", type=int, choices=(0, 1, 2), default=2,
-                     help="derivatives fixed at the start (and the seam): Eq. 3.20-3.21")
-    fit.add_argument("--duplicates", choices=("reject", "drop"), default="reject",
-                     help="a point repeating its predecessor: reject the file or drop the point")
-    fit.add_argument("--constraint", action="append", default=[], metavar="SPEC",
-                     help="an extra equality constraint (repeatable; Eq. 3.42-3.43): point:K[:x,y,z], "
-                          "tangent:K:dx,dy,dz or derivative:K:R:x,y,z at data point K (negative: from the end)")
-    fit.add_argument("--end-tangent", action="store_true",
-                     help="open paths: fix C'(u_m) too, estimated from the last points as the start's "
-                          "derivatives are (Eq. 3.20-3.21)")
+                         help="largest turn between segments the feed runs through without stopping (default: 0.1)")
+    add_settings(parser.add_argument_group("fit (thesis Sec. 3.4)"), settings_of(FitOptions) + (CONSTRAINTS,),
+                 command="fit")
     out = parser.add_argument_group("output")
-    out.add_argument("--arc-eps", type=float, default=1e-12, help="tolerance of the arc-length table (Eq. 3.59)")
-    out.add_argument("--fcp-eps", type=_tolerance, default=1e-12, metavar="EPS",
-                     help="mean-square tolerance of the feed-correction polynomial (Eq. 4.17) stored in the "
-                          "document, or none")
+    out.add_argument("--arc-eps", type=float, default=1e-12,
+                     help="tolerance of the arc-length table (Eq. 3.59) (default: 1e-12)")
+    add_settings(out, [run_setting("eps_mse")], command="fit",
+                 none_word={"eps_mse": "the document carries no feed correction"})
     out.add_argument("--keep-best", action="store_true",
                      help="write the best fit even when the tolerances were not met (exit code 1)")
     out.add_argument("--json", action="store_true", help="print the fit report as JSON on stdout")
@@ -118,21 +90,32 @@ def _summary(report) -> str:
 
 
 def _fit_options(args):
+    from nurbs_cnc.cli.options import given
     from nurbs_cnc.core.errors import InputError
-    from nurbs_cnc.core.fitting import FitOptions
+    from nurbs_cnc.core.fitting.options import FitOptions
+    from nurbs_cnc.core.settings import settings_of
     from nurbs_cnc.io.constraint_spec import parse_constraints
 
-    closed = {"auto": None, "yes": True, "no": False}[args.closed]
     try:
-        return FitOptions(
-            degree=args.degree, tol_position=args.tol_position, tol_chord=args.tol_chord,
-            tol_orientation=args.tol_orientation, gamma=args.gamma, beta=args.beta, alpha=args.alpha,
-            max_control_points=args.max_control_points, initial_control_points=args.initial_control_points,
-            insertions_per_iteration=args.insertions_per_iteration, tool_axis_length=args.tool_axis_length,
-            closed=closed, start_continuity=args.start_continuity, duplicates=args.duplicates,
-            constraints=parse_constraints(args.constraint), end_tangent=args.end_tangent)
+        return FitOptions(**given(args, settings_of(FitOptions)),
+                          constraints=parse_constraints(getattr(args, "constraints", None)))
     except InputError as error:
         raise InputError(f"option: {error}") from None
+
+
+def _machine(args) -> str:
+    from nurbs_cnc.pipeline.config import run_setting
+
+    return args.machine if args.machine is not None else run_setting("machine").default
+
+
+def _fcp_eps(args):
+    """--eps-mse, or the setting's default; 'none' stores no feed correction."""
+    from nurbs_cnc.cli.options import is_given
+    from nurbs_cnc.pipeline.config import run_setting
+
+    eps_mse = run_setting("eps_mse")
+    return args.eps_mse if is_given(args, eps_mse) else eps_mse.default
 
 
 def run(args) -> int:
@@ -153,11 +136,11 @@ def _program_options(args, fit, fmt):
 
     try:
         return ProgramOptions(
-            reader=ReaderOptions(machine=args.machine, units=args.units, arc_radius_tolerance=args.arc_radius_tolerance,
-                                 tcp=args.tcp),
+            reader=ReaderOptions(machine=_machine(args), units=args.units,
+                                 arc_radius_tolerance=args.arc_radius_tolerance, tcp=args.tcp),
             segment=SegmentOptions(corner_angle=args.corner_angle, corner_tolerance=args.corner_tolerance,
                                    tangent_angle=args.tangent_angle, arc_eps=args.arc_eps),
-            fit=fit, fcp_eps=args.fcp_eps, format=fmt)
+            fit=fit, fcp_eps=_fcp_eps(args), format=fmt)
     except InputError as error:
         raise InputError(f"option: {error}") from None
 
@@ -177,8 +160,11 @@ def _fit_program(args, fit, fmt) -> int:
     from nurbs_cnc.core.errors import InputError
 
     if fit.constraints:
-        raise InputError("option: --constraint names data points of one CL path; it does not apply to a "
-                         f"{fmt} program (whose runs are fitted one by one)")
+        from nurbs_cnc.cli.options import spelled
+        from nurbs_cnc.core.fitting.options import CONSTRAINTS
+
+        raise InputError(f"option: {spelled(args, CONSTRAINTS)} names data points of one CL path; it does not apply "
+                         f"to a {fmt} program (whose runs are fitted one by one)")
     from nurbs_cnc.io.program_document import ProgramDocument
     from nurbs_cnc.io.toolpath_document import ToolpathDocument
     from nurbs_cnc.pipeline.part_program import build_program
@@ -218,7 +204,7 @@ def _fit_cl(args, options) -> int:
     from nurbs_cnc.io import toolpath_document
     from nurbs_cnc.io.cl_files import read_cl
 
-    cl = read_cl(args.cl_file, "csv", units=args.units, machine=args.machine)
+    cl = read_cl(args.cl_file, "csv", units=args.units, machine=_machine(args))
     show = args.progress or (not args.quiet and sys.stderr.isatty())
 
     def progress(record):
@@ -240,7 +226,7 @@ def _fit_cl(args, options) -> int:
     if not result.ok and not args.keep_best:
         raise ConvergenceError(f"{args.cl_file}: {result.report.message}; no toolpath written "
                                f"(--keep-best writes the best fit)", best=result)
-    document = toolpath_document.from_fit(result, arc_eps=args.arc_eps, fcp_eps=args.fcp_eps)
+    document = toolpath_document.from_fit(result, arc_eps=args.arc_eps, fcp_eps=_fcp_eps(args))
     document.to_file(args.output)
     if not args.quiet:
         print(f"{_summary(result.report)}; wrote {args.output}", file=sys.stderr)

@@ -14,10 +14,12 @@ import math
 INFO_EPS = 1e-8
 _LIST_LIMIT = 12
 
+HELP = "describe a toolpath document (degree, knots, length, spans)"
+
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
-        "info", help="describe a toolpath document (degree, knots, length, spans)",
+        "info", help=HELP,
         description="Describe a toolpath document.", formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     parser.add_argument("file", metavar="FILE", help="toolpath document (JSON)")
     parser.add_argument("--spans", action="store_true", help="also list the arc length of every knot span")

@@ -9,27 +9,31 @@ recorder died; the summary names the ``nurbs-cnc bag recover`` command).
 """
 from __future__ import annotations
 
+# Start-up time: `nurbs-cnc --help` imports every command module (nurbs_cnc.cli.main), so the
+# heavy modules (numpy, scipy, the settings schema behind the flags) are imported in functions.
+import argparse
 import json
 import sys
 
 from nurbs_cnc.cli.commands.simulate import add_run_arguments
 
-RUN_PARAMETERS = ("controller", "feedforward", "branch", "settle_time", "v_max", "a_max", "j_max", "chord_error",
-                  "k_star", "profile", "thesis_curve", "eps_mse")
+HELP = "run the ROS 2 node graph on a program"
 
 
 def register(subparsers) -> None:
-    parser = subparsers.add_parser("run", help="run the ROS 2 node graph on a program", description=__doc__)
-    add_graph_arguments(parser)
+    parser = subparsers.add_parser("run", help=HELP, description=__doc__)
+    add_graph_arguments(parser, "run")
     parser.add_argument("--program", required=True, help="CL file (CSV, APT, G-code), toolpath JSON or example name")
     parser.set_defaults(func=handler)
 
 
-def add_graph_arguments(parser) -> None:
-    add_run_arguments(parser)
-    parser.add_argument("--bag", default=None, help="record the run to this bag directory (MCAP); must not exist")
+def add_graph_arguments(parser, command: str, params_file: str = "none") -> None:
+    add_run_arguments(parser, command, params_file)
+    parser.add_argument("--bag", default=None,
+                        help="record the run to this bag directory (MCAP); must not exist; default: no bag")
     parser.add_argument("--report", default=None, metavar="DIR",
-                        help="after the run, write its report (metrics, plots, summary.md) here; needs --bag")
+                        help="after the run, write its report (metrics, plots, summary.md) here; needs --bag; "
+                             "default: none")
     parser.add_argument("--realtime", action="store_true", help="pace the plant to the wall clock")
     parser.add_argument("--single-process", action="store_true", help="all nodes in one process")
     parser.add_argument("--cycles", type=_cycles, default=1, metavar="N",
@@ -40,8 +44,6 @@ def add_graph_arguments(parser) -> None:
 
 
 def _cycles(text: str) -> int:
-    import argparse
-
     try:
         value = int(text)
     except ValueError:
@@ -51,13 +53,14 @@ def _cycles(text: str) -> int:
     return value
 
 
-def parameters(args) -> dict:
-    out = {}
-    for name in RUN_PARAMETERS:
-        value = getattr(args, name, None)
-        if value is not None:
-            out[name] = value
-    return out
+def parameters(args, command: str = "run") -> dict:
+    """The run settings given as flags (and the command's own defaults), as the nodes'
+    parameter values (external form); the machine travels in RunRequest.machine."""
+    from nurbs_cnc.cli.options import values
+    from nurbs_cnc.pipeline.config import RUN_SETTINGS
+
+    given = values(args, RUN_SETTINGS, command)
+    return {s.name: s.external(given[s.name]) for s in RUN_SETTINGS if s.name in given and s.name != "machine"}
 
 
 def check_outputs(args) -> None:

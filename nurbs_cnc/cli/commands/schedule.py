@@ -2,67 +2,58 @@
 
 Builds the constraint curve of the toolpath on the machine (drive velocity / acceleration / jerk,
 curvature rule, chord error; thesis Sec. 4.4) and plans the multi-segment limited-jerk (or
-jerk-continuous) profile under it (Sec. 4.5); writes the feed-profile document.
+jerk-continuous) profile under it (Sec. 4.5); writes the feed-profile document. The flags are
+the run settings of the same names (nurbs_cnc.pipeline.config.RunConfig), with the same
+defaults as ``run``, ``simulate`` and the feed_scheduler node: unset tangential limits come from
+the machine's slowest linear drive (FeedLimits.for_machine).
 """
 from __future__ import annotations
 
+# Start-up time: `nurbs-cnc --help` imports every command module (nurbs_cnc.cli.main), so the
+# heavy modules (numpy, scipy, the settings schema behind the flags) are imported in functions.
+import json
+
+HELP = "plan the feed profile of a toolpath on a machine"
+SETTINGS = ("machine", "branch", "v_max", "a_max", "j_max", "chord_error", "k_star", "profile", "thesis_curve",
+            "curve_step")
+
 
 def register(subparsers) -> None:
+    from nurbs_cnc.cli.options import add_settings
+    from nurbs_cnc.core.feed.limits import TS
+    from nurbs_cnc.pipeline.config import run_setting
+
     parser = subparsers.add_parser(
-        "schedule", help="plan the feed profile of a toolpath on a machine",
+        "schedule", help=HELP,
         description="Plan the feed profile of a toolpath document on a machine and write the feed-profile "
                     "document. Unset tangential limits default to the slowest linear drive's velocity and "
-                    "half its acceleration and jerk (the thesis' choice for the fan).")
+                    "half its acceleration and jerk (the thesis' choice for the fan), as in every command.")
     parser.add_argument("toolpath", metavar="TOOLPATH", help="toolpath document (JSON)")
-    parser.add_argument("--machine", "-m", required=True, help="machine name (config/machines) or YAML path")
     parser.add_argument("-o", "--output", required=True, metavar="FEED", help="feed-profile document to write")
-    parser.add_argument("--vmax", type=float, help="programmed feed V_max [mm/s] (default: slowest linear drive)")
-    parser.add_argument("--amax", type=float,
-                        help="tangential acceleration bound A_max [mm/s^2] (default: half the smallest linear limit)")
-    parser.add_argument("--jmax", type=float,
-                        help="tangential jerk bound J_max [mm/s^3] (default: half the smallest linear limit)")
-    parser.add_argument("--chord-error", type=float, help="chord error tolerance ER [mm] (default: no chord limit)")
-    parser.add_argument("--kstar", type=float,
-                        help="curvature rule k* [1/mm]: feed halves at curvature k* (default: no curvature rule)")
-    parser.add_argument("--ts", type=float, help="interpolation period [s] (default: the machine's sample time)")
-    parser.add_argument("--profile", choices=("limited-jerk", "smooth"), default="limited-jerk",
-                        help="transition shape: the thesis' limited jerk, or jerk-continuous (default: limited-jerk)")
-    parser.add_argument("--thesis-curve", action="store_true",
-                        help="use only the thesis' constraint curve (transitions always at A_max, J_max)")
-    parser.add_argument("--step", type=float, default=0.1, help="constraint-curve grid step [mm] (default: 0.1)")
+    add_settings(parser, [run_setting(name) for name in SETTINGS] + [TS], command="schedule", short={"machine": "-m"})
     parser.add_argument("--json", action="store_true", help="print the schedule summary as JSON")
     parser.set_defaults(func=run)
 
 
-def default_limits(machine, args):
-    """FeedLimits from the arguments; unset tangential limits from the slowest linear drive."""
-    from nurbs_cnc.core.errors import InputError
-    from nurbs_cnc.core.feed import DEFAULT_SCALES, FeedLimits
-
-    linear = [axis for axis in machine.axes if axis.unit == "mm"]
-    if not linear and None in (args.vmax, args.amax, args.jmax):
-        raise InputError(f"machine {machine.name!r} has no linear axis to default --vmax/--amax/--jmax from")
-    vmax = args.vmax if args.vmax is not None else min(a.velocity for a in linear)
-    amax = args.amax if args.amax is not None else 0.5 * min(a.acceleration for a in linear)
-    jmax = args.jmax if args.jmax is not None else 0.5 * min(a.jerk for a in linear)
-    return FeedLimits(V_max=vmax, A_max=amax, J_max=jmax, chord_error=args.chord_error,
-                      Ts=args.ts if args.ts is not None else machine.sample_time, k_star=args.kstar,
-                      scales=(1.0,) if args.thesis_curve else DEFAULT_SCALES)
-
-
 def run(args) -> int:
-    import json
-
+    from nurbs_cnc.cli.options import values
+    from nurbs_cnc.core.feed import FeedLimits
+    from nurbs_cnc.core.feed.limits import TS
     from nurbs_cnc.core.feed.schedule import schedule_toolpath
     from nurbs_cnc.core.machine import load_machine
     from nurbs_cnc.io.feed_document import FeedDocument
     from nurbs_cnc.io.toolpath_document import ToolpathDocument
+    from nurbs_cnc.pipeline.config import run_setting
 
+    settings = [run_setting(name) for name in SETTINGS] + [TS]
+    given = {name: run_setting(name).default for name in SETTINGS} | values(args, settings, "schedule")
     document = ToolpathDocument.from_file(args.toolpath)
-    machine = load_machine(args.machine)
-    limits = default_limits(machine, args)
-    result = schedule_toolpath(document.spline(), document.arc_length, machine, limits, profile=args.profile,
-                               step=args.step)
+    machine = load_machine(given["machine"])
+    limits = FeedLimits.for_machine(machine, v_max=given["v_max"], a_max=given["a_max"], j_max=given["j_max"],
+                                    chord_error=given["chord_error"], k_star=given["k_star"],
+                                    thesis_curve=given["thesis_curve"], ts=given.get("ts"))
+    result = schedule_toolpath(document.spline(), document.arc_length, machine, limits, profile=given["profile"], step=given["curve_step"],
+                               branch=given["branch"])
     source = {"id": str(document.source.get("id", "unnamed")), "toolpath": str(args.toolpath),
               "machine": machine.name}
     FeedDocument.from_result(result, limits, source).to_file(args.output)

@@ -1,64 +1,53 @@
 """``nurbs-cnc simulate``: the offline closed-loop run (no ROS): toolpath -> feed schedule ->
 FCP interpolation -> IK -> per-axis servo loops against the drive plants -> FK, written as
-time series (npz) and a metrics summary (json)."""
+time series (npz) and a metrics summary (json).
+"""
 from __future__ import annotations
 
-import argparse
+# Start-up time: `nurbs-cnc --help` imports every command module (nurbs_cnc.cli.main), so the
+# heavy modules (numpy, scipy, the settings schema behind the flags) are imported in functions.
 import json
 import sys
 
-FEEDFORWARD = ("none", "velocity", "acceleration", "velocity_acceleration")
+HELP = "offline closed-loop run (no ROS): time series + metrics"
 
 
-def add_run_arguments(parser: argparse.ArgumentParser) -> None:
+def add_run_arguments(parser, command: str, params_file: str = "none") -> None:
     """Run settings shared by simulate / run / demo; unset ones come from --params-file or defaults."""
-    parser.add_argument("--machine", default=None, help="machine name (config/machines) or YAML path")
-    parser.add_argument("--params-file", default=None, help="ROS 2 params YAML whose '/**' section sets the run")
-    parser.add_argument("--controller", default=None,
-                        help="pid | lead_lag | loop_shaping | pole_placement | sliding_mode (default: machine's)")
-    parser.add_argument("--feedforward", nargs="?", const="velocity_acceleration", default=None, choices=FEEDFORWARD,
-                        help="inverse-plant feedforward (flag alone: velocity_acceleration)")
-    parser.add_argument("--branch", default=None, choices=("auto", "positive", "negative"),
-                        help="A/C inverse-kinematics branch (default auto)")
-    parser.add_argument("--settle", type=float, default=None, dest="settle_time",
-                        help="seconds the end pose is held after the profile (default 0.2)")
-    parser.add_argument("--vmax", type=float, default=None, dest="v_max", help="feed limit [mm/s]")
-    parser.add_argument("--amax", type=float, default=None, dest="a_max", help="tangential acceleration [mm/s^2]")
-    parser.add_argument("--jmax", type=float, default=None, dest="j_max", help="tangential jerk [mm/s^3]")
-    parser.add_argument("--chord-error", type=float, default=None, dest="chord_error", help="chord error [mm]")
-    parser.add_argument("--kstar", type=float, default=None, dest="k_star", help="curvature rule k* [1/mm]")
-    parser.add_argument("--profile", default=None, choices=("limited-jerk", "smooth"), help="transition shape")
-    parser.add_argument("--thesis-curve", action="store_true", default=None, dest="thesis_curve",
-                        help="schedule against the thesis' constraint curve alone (transitions at A_max, J_max)")
-    parser.add_argument("--eps-mse", type=float, default=None, dest="eps_mse",
-                        help="FCP tolerance when the toolpath has none (default 1e-12)")
+    from nurbs_cnc.cli.options import add_settings
+    from nurbs_cnc.pipeline.config import RUN_SETTINGS
+
+    parser.add_argument("--params-file", default=None,
+                        help=f"ROS 2 params YAML whose '/**' section sets the run (flags win); default: {params_file}")
+    add_settings(parser.add_argument_group("run settings (the nodes' parameters of the same names)"),
+                 RUN_SETTINGS, command=command)
 
 
-def run_config(args):
-    from nurbs_cnc.pipeline.config import RunConfig
+def run_config(args, command: str = "simulate"):
+    from nurbs_cnc.cli.options import values
+    from nurbs_cnc.pipeline.config import RUN_SETTINGS, RunConfig
     from nurbs_cnc.pipeline.params_file import run_config_from_params
 
-    fields = ("machine", "controller", "feedforward", "branch", "settle_time", "v_max", "a_max", "j_max",
-              "chord_error", "k_star", "profile", "thesis_curve", "eps_mse")
-    overrides = {f: getattr(args, f, None) for f in fields}
+    overrides = values(args, RUN_SETTINGS, command)
     if getattr(args, "params_file", None):
         return run_config_from_params(args.params_file, **overrides)
-    return RunConfig(**{k: v for k, v in overrides.items() if v is not None})
+    return RunConfig(**overrides)
 
 
 def register(subparsers) -> None:
-    parser = subparsers.add_parser("simulate", help="offline closed-loop run (no ROS): time series + metrics",
-                                   description=__doc__)
+    parser = subparsers.add_parser("simulate", help=HELP, description=__doc__)
     parser.add_argument("toolpath", help="toolpath JSON document, built-in example name, or CL file")
-    add_run_arguments(parser)
+    add_run_arguments(parser, "simulate")
     parser.add_argument("-o", "--output", required=True, help="directory for timeseries.npz and metrics.json")
     parser.add_argument("--report", default=None, metavar="DIR",
-                        help="also write the run report (metrics, plots, summary.md) here, as `bag report` does")
+                        help="also write the run report (metrics, plots, summary.md) here, as `bag report` "
+                             "does; default: none")
     parser.add_argument("--json", action="store_true", help="print the metrics as JSON")
     parser.set_defaults(func=_handler)
 
 
 def _handler(args) -> int:
+    from nurbs_cnc.analysis.metrics import LIMIT_TOLERANCE_PCT
     from nurbs_cnc.pipeline import prepare_program, run_offline
     from nurbs_cnc.pipeline.inputs import load_toolpath
 
@@ -69,7 +58,7 @@ def _handler(args) -> int:
     npz, summary = result.save(args.output)
     m = result.metrics
     if args.report:
-        from nurbs_cnc.analysis.data import RunData
+        from nurbs_cnc.analysis.data import RunData          # the report's modules only when asked for
         from nurbs_cnc.analysis.report import write_report
 
         written = write_report(RunData.from_offline(result, program), args.report,
@@ -88,8 +77,6 @@ def _handler(args) -> int:
           f"{m['contour_error_mm_max'] * 1e3:.3f} um; orientation error max {m['orientation_error_rad_max']:.3g} rad")
     if "contour_error_eq_4_95_mm_max" in m:
         print(f"  contour error (Eq. 4.95) max {m['contour_error_eq_4_95_mm_max'] * 1e3:.3f} um")
-    from nurbs_cnc.analysis.metrics import LIMIT_TOLERANCE_PCT
-
     over = [f"{a}.{kind} x{v[kind]['ratio']:.3f}" for a, v in m["limits_actual"].items()
             for kind in ("velocity", "acceleration", "jerk") if v[kind]["ratio"] > 1.0 + LIMIT_TOLERANCE_PCT / 100]
     over += [f"{a}.stroke ({v['stroke_samples_out']} samples out)" for a, v in m["limits_actual"].items()
