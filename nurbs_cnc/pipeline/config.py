@@ -14,6 +14,7 @@ from nurbs_cnc.core.control.factory import CONTROLLER_TYPES
 from nurbs_cnc.core.control.feedforward import MODES
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.core.feed.constraints import A_MAX, CHORD_ERROR, J_MAX, K_STAR, PROFILE, THESIS_CURVE, V_MAX
+from nurbs_cnc.core.feed.schedule import CURVE_STEP
 from nurbs_cnc.core.kinematics._validate import BRANCHES
 from nurbs_cnc.core.settings import CommandDefault, Setting, check_fields, settings_of
 
@@ -48,7 +49,7 @@ class RunConfig:
     branch : A/C branch. settle_time [s]. v_max, a_max, j_max : tangential feed limits
         [mm/s, mm/s^2, mm/s^3], None: from the machine (FeedLimits.for_machine); chord_error [mm]
         and k_star [1/mm] (Eq. 4.69) optional geometric limits; profile : transition shape;
-        thesis_curve : the thesis' constraint curve alone. eps_mse : FCP tolerance (Eq. 4.17).
+        thesis_curve : the thesis' constraint curve alone; curve_step [mm] its grid. eps_mse : FCP tolerance (Eq. 4.17).
         quantize : encoder quantization; check_strokes : stroke violations are errors.
     extra : free-form (Python callers only).
     """
@@ -65,6 +66,7 @@ class RunConfig:
     k_star: float | None = K_STAR.field()
     profile: str = PROFILE.field()
     thesis_curve: bool = THESIS_CURVE.field()
+    curve_step: float = CURVE_STEP.field()
     eps_mse: float = EPS_MSE.field()
     quantize: bool = QUANTIZE.field()
     check_strokes: bool = CHECK_STROKES.field()

@@ -87,7 +87,7 @@ def schedule_feed(toolpath: ToolpathDocument, machine: Machine, config: RunConfi
         raise InputError(f"schedule_feed needs a Machine (nurbs_cnc.core.machine.load_machine), "
                          f"got {type(machine).__name__}")
     return schedule_toolpath(toolpath.spline(), toolpath.arc_length, machine, feed_limits(machine, config),
-                             profile=config.profile, branch=config.branch)
+                             profile=config.profile, branch=config.branch, step=config.curve_step)
 
 
 def feed_constraint_curve(toolpath: ToolpathDocument, machine: Machine, limits: FeedLimits, *,

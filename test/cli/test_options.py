@@ -26,7 +26,7 @@ COMMANDS = {"simulate": ["tp.json", "-o", "out"], "run": ["--program", "spiral"]
 # old spelling -> (new spelling, a value)
 ALIASES = {"--vmax": ("--v-max", "150"), "--amax": ("--a-max", "900"), "--jmax": ("--j-max", "9000"),
            "--kstar": ("--k-star", "2"), "--settle": ("--settle-time", "0.4"), "--fcp-eps": ("--eps-mse", "1e-10"),
-           "--constraint": ("--constraints", "point:0")}
+           "--constraint": ("--constraints", "point:0"), "--step": ("--curve-step", "0.2")}
 
 
 def _parse(command, *extra):

@@ -200,3 +200,14 @@ def test_thesis_curve_option_schedules_against_the_thesis_constraint_curve_alone
     fan_document().to_file(tmp_path / "fan.json")
     assert main(["simulate", str(tmp_path / "fan.json"), "--params-file", str(params), "-o", str(out)]) == 0
     assert json.loads((out / "metrics.json").read_text())["config"]["thesis_curve"] is True
+
+
+def test_curve_step_sets_the_grid_of_the_constraint_curve_in_every_schedule(fan_program):
+    """The run setting curve_step (one declaration, RunConfig / the feed_scheduler's parameter /
+    --curve-step) reaches the constraint curve: its uniform grid, refined where a limit changes."""
+    from nurbs_cnc.pipeline.program import schedule_feed
+
+    fine = schedule_feed(fan_program.toolpath, fan_program.machine, FAN_CONFIG)
+    coarse = schedule_feed(fan_program.toolpath, fan_program.machine, dataclasses.replace(FAN_CONFIG, curve_step=0.5))
+    assert np.diff(fine.curve.s).max() <= 0.1 + 1e-9 < np.diff(coarse.curve.s).max() <= 0.5 + 1e-9
+    assert coarse.curve.s.size < fine.curve.s.size

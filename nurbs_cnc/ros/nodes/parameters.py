@@ -38,7 +38,7 @@ NODE_PARAMETERS: dict[str, tuple[Setting, ...]] = {
     "fitter": (PROGRAM, run_setting("eps_mse"), PATH_SAMPLES, *settings_of(FitOptions), CONSTRAINTS,
                run_setting("machine"), EXECUTOR),
     "feed_scheduler": _run("machine", "branch", "v_max", "a_max", "j_max", "chord_error", "k_star", "profile",
-                           "thesis_curve") + (EXECUTOR,),
+                           "thesis_curve", "curve_step") + (EXECUTOR,),
     "interpolator": _run("machine", "settle_time", "branch") + (LOOKAHEAD, EXECUTOR),
     "inverse_kinematics": _run("machine", "branch", "check_strokes") + (EXECUTOR,),
     "servo_controller": (AXIS,) + _run("machine", "controller", "feedforward") + (EXECUTOR,),
