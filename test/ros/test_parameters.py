@@ -1,6 +1,7 @@
 """Node parameters as ROS users expect them, on real node processes (issue 15, item 4):
 
-* integers for float parameters: ``fitter -p alpha:=0``, ``feed_scheduler -p v_max:=200`` start
+* integers for float parameters: ``fitter -p alpha:=0``, ``feed_scheduler -p v_max:=200``,
+  ``bag_recorder -p chunk_interval:=1`` start
   (rclpy alone dies with InvalidParameterTypeException) and hold DOUBLE values; ``ros2 param
   set`` with an integer works too, and so does an integer in a params file;
 * start-up-only parameters are read-only: ``controller:=pid`` on a running servo is refused, not
@@ -119,9 +120,14 @@ def test_parameters_from_integers_read_only_refusals_and_live_changes(tmp_path):
                            ["-r", "__ns:=/cnc", "-r", "__node:=servo_x", "-p", "axis:=x", "-p", "machine:=xy_table"])
         group.start_module("drive_plant", "nurbs_cnc.ros.nodes.drive_plant",
                            ["-r", "__ns:=/cnc", "-p", "machine:=xy_table", "--params-file", str(params)])
+        group.start_module("bag_recorder", "nurbs_cnc.ros.nodes.bag_recorder",
+                           ["-p", f"output:={tmp_path / 'bag'}", "-p", "topics:=[/cnc/run_state]",
+                            "-p", "chunk_interval:=1", "-p", "batch_period:=0"])
         out = subprocess.run([sys.executable, "-c", CLIENT], env=env, capture_output=True, text=True, timeout=240)
         assert out.returncode == 0, out.stderr[-3000:] + "\n".join(p.log_tail(20) for p in group.processes)
         assert all(p.running() for p in group.processes), "\n".join(p.log_tail(20) for p in group.processes)
+        recorder = group.processes[-1]          # its loop serves no parameter services: its log says it runs
+        assert "recording to" in recorder.log_path.read_text()
         logs = "\n".join(p.log_path.read_text() for p in group.processes)
     r = json.loads(out.stdout.strip().splitlines()[-1])
     DOUBLE, INTEGER = 3, 2

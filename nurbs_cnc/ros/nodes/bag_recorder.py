@@ -55,36 +55,53 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from rclpy.exceptions import ParameterUninitializedException
+from rclpy.parameter import Parameter
+
 from nurbs_cnc.bag.metadata import BagMetadata
 from nurbs_cnc.bag.ordering import LogTimeOrder
 from nurbs_cnc.bag.qos import adapt_request_to_offers
-from nurbs_cnc.bag.writer import DEFAULT_CHUNK_SIZE, BagWriter, TopicInfo, WriterOptions
+from nurbs_cnc.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagWriter, TopicInfo, WriterOptions
 from nurbs_cnc.core.errors import InputError, NurbsCncError
+from nurbs_cnc.core.settings import Setting, settings_of
+from nurbs_cnc.ros import environment
 from nurbs_cnc.ros.bag_bridge import message_class, qos_from_rclpy, qos_to_rclpy
 from nurbs_cnc.ros.bag_derived import DerivedTopics
+from nurbs_cnc.ros.params import declare
 from nurbs_cnc.ros.rclpy_private import RawInbox
 from nurbs_cnc.ros.signals import StopOnSignal
 
 NODE_NAME = "bag_recorder"
+_START_UP = dict(live=False)             # the recorder reads its parameters once, at start-up
 
 
 @dataclass(frozen=True)
 class RecorderOptions:
-    """The recorder's parameters (see the module docstring); times in seconds."""
+    """The recorder's parameters (see the module docstring); times in seconds. ``topics`` is a
+    string array, declared on its own (a setting holds one value)."""
 
     output: Path
     topics: tuple[str, ...] = ()
-    all: bool = False
-    exclude: str = ""
-    include_hidden: bool = False
-    compression: str = "none"
-    chunk_size: int = DEFAULT_CHUNK_SIZE
-    chunk_interval: float = 1.0
-    discovery_period: float = 0.1
-    batch_period: float = 0.02
-    qos_depth: int = 10000
-    fsync: bool = False
-    derive: bool = True
+    all: bool = Setting("all", bool, False, "record every topic that appears", **_START_UP).field()
+    exclude: str = Setting("exclude", str, "", "regular expression of topics not to record with all",
+                           **_START_UP).field()
+    include_hidden: bool = Setting("include_hidden", bool, False, "with all, also record hidden topics",
+                                   **_START_UP).field()
+    compression: str = Setting("compression", str, "none", "chunk compression", choices=COMPRESSIONS,
+                               **_START_UP).field()
+    chunk_size: int = Setting("chunk_size", int, DEFAULT_CHUNK_SIZE, "uncompressed chunk size", unit="B", low=1,
+                              **_START_UP).field()
+    chunk_interval: float = Setting("chunk_interval", float, 1.0, "close a chunk after this long (bounds what a "
+                                    "SIGKILL loses; 0: by size only)", unit="s", low=0.0, **_START_UP).field()
+    discovery_period: float = Setting("discovery_period", float, 0.1, "time between looks for new topics", unit="s",
+                                      low=0.0, low_open=True, **_START_UP).field()
+    batch_period: float = Setting("batch_period", float, 0.02, "time messages gather after a batch", unit="s",
+                                  low=0.0, high=1.0, **_START_UP).field()
+    qos_depth: int = Setting("qos_depth", int, 10000, "history depth of the subscriptions", low=1,
+                             **_START_UP).field()
+    fsync: bool = Setting("fsync", bool, False, "fsync each chunk", **_START_UP).field()
+    derive: bool = Setting("derive", bool, True, "also write topics derived from the recorded ones: /tf and "
+                           "/tf_static, tracking_error, tool_error (nurbs_cnc.ros.bag_derived)", **_START_UP).field()
 
     def __post_init__(self):
         if not self.all and not self.topics:
@@ -107,15 +124,13 @@ class RecorderOptions:
                              fsync=self.fsync)
 
 
+OUTPUT = Setting("output", str, "", "bag directory to create", unset="",
+                 unset_means="rosbag2_YYYY_MM_DD-HH_MM_SS", live=False)
+
+
 def options_from_parameters(node) -> RecorderOptions:
     """Declare the node's parameters and read them into :class:`RecorderOptions`."""
-    from rclpy.exceptions import ParameterUninitializedException
-    from rclpy.parameter import Parameter
-
-    defaults = dict(output="", all=False, exclude="", include_hidden=False, compression="none",
-                    chunk_size=DEFAULT_CHUNK_SIZE, chunk_interval=1.0, discovery_period=0.1,
-                    batch_period=0.02, qos_depth=10000, fsync=False, derive=True)
-    values = {name: node.declare_parameter(name, value).value for name, value in defaults.items()}
+    values = declare(node, (OUTPUT, *settings_of(RecorderOptions)))
     node.declare_parameter("topics", Parameter.Type.STRING_ARRAY)
     try:
         topics = tuple(node.get_parameter("topics").value or ())
@@ -277,8 +292,6 @@ def record(node, options: RecorderOptions, stop: threading.Event) -> BagMetadata
 
 
 def main(argv: list[str] | None = None) -> int:
-    from nurbs_cnc.ros import environment
-
     argv = sys.argv if argv is None else argv
     if any(a in ("-h", "--help") for a in argv[1:argv.index("--ros-args") if "--ros-args" in argv else None]):
         print(__doc__)
