@@ -67,6 +67,22 @@ def test_help_shows_every_default_and_no_deprecated_spelling(capsys):
             assert "default" in action.help, (command, action.option_strings)
 
 
+def test_the_other_commands_show_their_defaults_too():
+    for command in ("bag", "info", "example"):
+        parsers = [_options(command)]
+        for action in parsers[0]._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                parsers += list(action.choices.values())
+        for parser in parsers:
+            if parser.formatter_class is argparse.ArgumentDefaultsHelpFormatter:
+                continue                              # argparse appends every default itself
+            for action in parser._actions:
+                if action.help == argparse.SUPPRESS or action.nargs == 0 or not action.option_strings \
+                        or action.required or isinstance(action, (argparse._HelpAction, argparse._SubParsersAction)):
+                    continue
+                assert "default" in action.help, (parser.prog, action.option_strings)
+
+
 def test_one_spelling_the_ros_name_with_dashes():
     fit = {a.dest: a for a in _options("fit")._actions if a.help != argparse.SUPPRESS}
     for setting in settings_of(FitOptions):

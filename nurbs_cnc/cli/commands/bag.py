@@ -50,10 +50,10 @@ def _play_arguments(parser: argparse.ArgumentParser) -> None:
                         help="publish the bag's time on /clock at HZ (default 100 Hz when given); "
                              "a recorded /clock topic is then not replayed")
     parser.add_argument("--delay", type=float, default=0.0,
-                        help="seconds to wait after creating the publishers, before playing")
+                        help="seconds to wait after creating the publishers, before playing (default: 0)")
     parser.add_argument("--wait-for-subscribers", type=float, default=None, metavar="TIMEOUT",
                         help="before playing, wait until every played topic has a subscriber "
-                             "(at most TIMEOUT seconds)")
+                             "(at most TIMEOUT seconds; default: do not wait)")
     parser.add_argument("--start-paused", action="store_true",
                         help="start paused; resume with the set_paused / toggle_paused service")
     parser.add_argument("--qos-depth", type=int, default=1000,
