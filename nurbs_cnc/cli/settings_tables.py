@@ -74,7 +74,8 @@ def _table(settings, flags: bool = True) -> str:
 
 def _command_defaults() -> str:
     rows = ["| command | setting | its default | why |", "|---|---|---|---|"]
-    for s in (*RUN_SETTINGS, TS):
+    node_only = [s for settings in NODE_PARAMETERS.values() for s in settings if s not in RUN_SETTINGS]
+    for s in dict.fromkeys((*RUN_SETTINGS, TS, *node_only)):
         for command, override in s.commands.items():
             value = "(see why)" if override.value is None else f"`{s.default_text(command)}`"
             rows.append(f"| `{command}` | `{s.name}` | {value} | {_cell(override.why)} |")

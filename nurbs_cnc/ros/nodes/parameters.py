@@ -6,7 +6,7 @@ one node has, declared here. No rclpy: the README's tables are generated from th
 from __future__ import annotations
 
 from nurbs_cnc.core.fitting import FitOptions
-from nurbs_cnc.core.settings import Setting, settings_of
+from nurbs_cnc.core.settings import CommandDefault, Setting, settings_of
 from nurbs_cnc.io.constraint_spec import CONSTRAINTS
 from nurbs_cnc.pipeline.config import run_setting
 
@@ -21,7 +21,9 @@ LOOKAHEAD = Setting("lookahead", int, 300, "samples the reference runs ahead of 
 AXIS = Setting("axis", str, "x", "machine axis this servo drives", live=False)
 REALTIME = Setting("realtime", bool, False, "pace the steps to the wall clock", live=False)
 WATCHDOG_TIMEOUT = Setting("watchdog_timeout", float, 1.0, "time without a complete answer (or axis reference) "
-                           "before an emergency stop", unit="s", low=0.01, high=3600.0, live=False)
+                           "before an emergency stop", unit="s", low=0.01, high=3600.0, live=False, commands={
+                               "run": CommandDefault(2.0, "the launcher starts every node of the graph on this "
+                                                          "machine at once: a loaded start must not trip it")})
 RESEND_PERIOD = Setting("resend_period", float, 0.05, "time between re-sends of an unanswered joint state", unit="s",
                         low=0.001, high=10.0, live=False)
 REPORT_PERIOD = Setting("report_period", float, 1.0, "time between real-time diagnostics", unit="s", low=0.01,
