@@ -48,12 +48,14 @@ def register(subparsers) -> None:
 
 def _handler(args) -> int:
     from nurbs_cnc.analysis.metrics import LIMIT_TOLERANCE_PCT
+    from nurbs_cnc.core.machine import load_machine
     from nurbs_cnc.pipeline import prepare_program, run_offline
     from nurbs_cnc.pipeline.inputs import load_toolpath
 
     config = run_config(args)
-    toolpath = load_toolpath(args.toolpath)
-    program = prepare_program(toolpath, config)
+    machine = load_machine(config.machine)           # once: G-code A/C words, the schedule, the run
+    toolpath = load_toolpath(args.toolpath, machine=machine)
+    program = prepare_program(toolpath, config, machine=machine)
     result = run_offline(program, config)
     npz, summary = result.save(args.output)
     m = result.metrics
