@@ -14,10 +14,9 @@ import re
 import sys
 from pathlib import Path
 
-from nurbs_cnc.core.feed.constraints import TS
-from nurbs_cnc.core.fitting import FitOptions
+from nurbs_cnc.core.feed.limits import TS
+from nurbs_cnc.core.fitting.options import CONSTRAINTS, FitOptions
 from nurbs_cnc.core.settings import Setting, settings_of
-from nurbs_cnc.io.constraint_spec import CONSTRAINTS
 from nurbs_cnc.pipeline.config import RUN_SETTINGS
 from nurbs_cnc.ros.executables import EXECUTABLES
 from nurbs_cnc.ros.nodes.parameters import NODE_PARAMETERS

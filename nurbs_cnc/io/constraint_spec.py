@@ -12,15 +12,9 @@ from __future__ import annotations
 
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.core.fitting import DerivativeConstraint, PositionConstraint, TangentConstraint
-from nurbs_cnc.core.settings import Setting
+from nurbs_cnc.core.fitting.options import CONSTRAINTS, FORMS
 
 __all__ = ["CONSTRAINTS", "FORMS", "parse_constraint", "parse_constraints"]
-
-FORMS = "point:K[:x,y,z], tangent:K:dx,dy,dz or derivative:K:R:x,y,z"
-# The text form of FitOptions.constraints: the fitter node's parameter and the `fit` flag.
-CONSTRAINTS = Setting("constraints", str, None, f"extra equality constraints (Eq. 3.42-3.43): {FORMS} at data point "
-                      "K (negative: from the end)", unset="", unset_means="none", separator=";",
-                      aliases=("--constraint",))
 
 
 def _int(text: str, what: str, spec: str) -> int:

@@ -1,21 +1,21 @@
 """The settings of one run, shared by the offline chain, the nodes' parameters and the launcher.
 
 Each field of :class:`RunConfig` carries its declaration (nurbs_cnc.core.settings): the feed
-limits are the feed core's (nurbs_cnc.core.feed.constraints), the rest are declared here. The
+limits are the feed core's (nurbs_cnc.core.feed.limits), the rest are declared here. The
 nodes' parameters, the ``simulate`` / ``run`` / ``schedule`` flags, the params-file keys and the
-README's table are generated from them.
+README's table are generated from them. No numpy or scipy here (start-up
+time: every node declares its parameters from this module).
 """
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 from typing import Any, Mapping
 
-from nurbs_cnc.core.control.factory import CONTROLLER_TYPES
+from nurbs_cnc.core.control.spec import CONTROLLER_TYPES
 from nurbs_cnc.core.control.feedforward import MODES
 from nurbs_cnc.core.errors import InputError
-from nurbs_cnc.core.feed.constraints import A_MAX, CHORD_ERROR, J_MAX, K_STAR, PROFILE, THESIS_CURVE, V_MAX
-from nurbs_cnc.core.feed.schedule import CURVE_STEP
-from nurbs_cnc.core.kinematics._validate import BRANCHES
+from nurbs_cnc.core.feed.limits import A_MAX, CHORD_ERROR, CURVE_STEP, J_MAX, K_STAR, PROFILE, THESIS_CURVE, V_MAX
+from nurbs_cnc.core.kinematics.branches import BRANCHES
 from nurbs_cnc.core.settings import CommandDefault, Setting, check_fields, settings_of
 
 MACHINE = Setting("machine", str, "five_axis_trt", "machine name (config/machines/NAME.yaml) or YAML path",

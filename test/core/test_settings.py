@@ -9,9 +9,9 @@ import pytest
 
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.core.feed import FeedLimits
-from nurbs_cnc.core.feed.constraints import V_MAX
+from nurbs_cnc.core.feed.limits import V_MAX
 from nurbs_cnc.core.fitting import FitOptions
-from nurbs_cnc.core.fitting.fit import CLOSED
+from nurbs_cnc.core.fitting.options import CLOSED
 from nurbs_cnc.core.machine import load_machine
 from nurbs_cnc.core.settings import Setting, field_names, settings_of
 from nurbs_cnc.pipeline.config import RUN_SETTINGS, RunConfig

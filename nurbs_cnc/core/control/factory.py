@@ -49,21 +49,12 @@ from nurbs_cnc.core.control.loop_shaping import LoopShaping
 from nurbs_cnc.core.control.pid import PID
 from nurbs_cnc.core.control.plant import DriveDynamics, DrivePlant
 from nurbs_cnc.core.control.sliding_mode import SlidingMode
+from nurbs_cnc.core.control.spec import CONTROLLER_TYPES, OPTIONS, PARAMETERS
 from nurbs_cnc.core.errors import InputError
 
 __all__ = ["CONTROLLER_TYPES", "ServoAxis", "build_axes", "build_controller", "build_controllers",
            "build_plant", "build_plants", "drive_dynamics", "resolve_spec"]
 
-OPTIONS = ("feedforward", "discretization", "anti_windup", "zoh_compensation")
-PARAMETERS = {
-    "pid": ("kp", "ki", "kd", "derivative_filter_s"),
-    "lead_lag": ("kc", "alpha", "tc_s", "ki", "crossover_rad_s", "bandwidth_hz", "phase_margin_deg", "ki_ratio"),
-    "loop_shaping": ("kc", "alpha", "crossover_rad_s", "ki", "bandwidth_hz", "phase_margin_deg", "ki_ratio"),
-    "pole_placement": ("natural_frequency_rad_s", "bandwidth_hz", "damping", "cancel_zeros",
-                       "observer_frequency_rad_s"),
-    "sliding_mode": ("lambda", "ks", "rho", "d_min", "d_max"),
-}
-CONTROLLER_TYPES = tuple(PARAMETERS)
 _PLANT_FORMS = (
     ("m", "c"),
     ("Ka_A_per_V", "Kt_N_per_A", "Ke_mm_per_m", "mass_kg", "damping_Ns_per_m"),

@@ -26,8 +26,7 @@ import numpy as np
 
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.core.feed import smooth
-
-SHAPES = ("limited-jerk", "smooth")
+from nurbs_cnc.core.feed.limits import SHAPES
 # Ramp duration per unit of reached acceleration, in units of 1/J: T_r = factor * A_r / J.
 RAMP_FACTOR = {"limited-jerk": 1.0, "smooth": smooth.RAMP_FACTOR}
 

@@ -24,18 +24,15 @@ import numpy as np
 
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.core.feed.constraints import (
-    AxisLimits, ConstraintCurve, CurvePiece, FeedLimits, PointLimits, check_tangential_limits, curve_from_points,
+    AxisLimits, ConstraintCurve, CurvePiece, PointLimits, check_tangential_limits, curve_from_points,
     extend_scales, point_limits,
 )
+from nurbs_cnc.core.feed.limits import CURVE_STEP, FeedLimits
 from nurbs_cnc.core.feed.planner import FeedScheduler, ScheduleResult
 from nurbs_cnc.core.geometry import ArcLengthTable, DoubleSpline, arc_length, arc_length_inverse
 from nurbs_cnc.core.kinematics import kinematics_for, to_arc_length
-from nurbs_cnc.core.settings import Setting
 
-DEFAULT_STEP = 0.1           # s-grid spacing [mm]
-CURVE_STEP = Setting("curve_step", float, DEFAULT_STEP, "grid step of the constraint curve, refined where a limit "
-                     "changes fast (a coarser grid plans faster)", unit="mm", low=0.0, low_open=True,
-                     aliases=("--step",))
+DEFAULT_STEP = CURVE_STEP.default   # s-grid spacing [mm] (the run setting curve_step)
 MIN_POINTS = 1001
 MAX_POINTS = 400_001
 REFINE_RATIO = 1.02          # a cell whose limits differ by more than this is halved ...

@@ -6,15 +6,18 @@ constraints (Eq. 3.42-3.43), objectives (Eq. 3.38, 3.61, 3.65), kkt (Eq. 3.44-3.
 lower_spline / upper_spline (Eq. 3.47, 3.54), parameter_correction (Eq. 3.48-3.53), chord_error
 (Eq. 3.55-3.59), tolerance_loop (Fig. 3.9), result, fit. The toolpath document of a result is
 io's business (:func:`nurbs_cnc.io.toolpath_document.from_fit`).
+
+Names are exported lazily (nurbs_cnc.core._lazy), for start-up time: a node declares its
+parameters from the light modules here (the settings) and imports scipy at its first request.
 """
 from __future__ import annotations
 
-from nurbs_cnc.core.fitting.constraints import DerivativeConstraint, PositionConstraint, TangentConstraint
-from nurbs_cnc.core.fitting.fit import FitOptions, fit_toolpath, prepare_problem
-from nurbs_cnc.core.fitting.lower_spline import ObjectiveWeights
-from nurbs_cnc.core.fitting.result import FitReport, FitResult, FitStatus, IterationRecord, SeamReport
+from nurbs_cnc.core._lazy import lazy_exports
 
-__all__ = [
-    "DerivativeConstraint", "FitOptions", "FitReport", "FitResult", "FitStatus", "IterationRecord",
-    "ObjectiveWeights", "PositionConstraint", "SeamReport", "TangentConstraint", "fit_toolpath", "prepare_problem",
-]
+__all__ = lazy_exports(globals(), {
+    "constraints": ("DerivativeConstraint", "PositionConstraint", "TangentConstraint"),
+    "options": ("FitOptions",),
+    "fit": ("fit_toolpath", "prepare_problem"),
+    "lower_spline": ("ObjectiveWeights",),
+    "result": ("FitReport", "FitResult", "FitStatus", "IterationRecord", "SeamReport"),
+})

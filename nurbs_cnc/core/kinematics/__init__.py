@@ -5,19 +5,21 @@
     ik = kin.inverse_derivatives(C_derivs, O_derivs)     # ik.derivatives (4, N, 5) in u
     Qs = to_arc_length(ik.derivatives, C_derivs)         # Q, Q_s, Q_ss, Q_sss
     C, O = kin.forward(ik.Q)
+
+Names are exported lazily (nurbs_cnc.core._lazy), for start-up time: the run settings take the
+branch names from the light ``branches`` module without importing the models.
 """
 from __future__ import annotations
 
-from nurbs_cnc.core.kinematics.arclength_chain import parameter_rates, reparametrize, to_arc_length
-from nurbs_cnc.core.kinematics.base import KinematicModel
-from nurbs_cnc.core.kinematics.factory import kinematics_for, kinematics_for_path
-from nurbs_cnc.core.kinematics.results import IKStatus, InverseResult, ToolPose
-from nurbs_cnc.core.kinematics.rotations import orientation_from_rotary
-from nurbs_cnc.core.kinematics.table_tilting_ac import OFFSET_KEYS, PROGRAM_SIGNS, TableTiltingAC
-from nurbs_cnc.core.kinematics.xy_table import XYTable
+from nurbs_cnc.core._lazy import lazy_exports
 
-__all__ = [
-    "IKStatus", "InverseResult", "KinematicModel", "OFFSET_KEYS", "PROGRAM_SIGNS", "TableTiltingAC", "ToolPose", "XYTable",
-    "kinematics_for", "kinematics_for_path", "orientation_from_rotary", "parameter_rates", "reparametrize",
-    "to_arc_length",
-]
+__all__ = lazy_exports(globals(), {
+    "arclength_chain": ("parameter_rates", "reparametrize", "to_arc_length"),
+    "base": ("KinematicModel",),
+    "branches": ("BRANCHES",),
+    "factory": ("kinematics_for", "kinematics_for_path"),
+    "results": ("IKStatus", "InverseResult", "ToolPose"),
+    "rotations": ("orientation_from_rotary",),
+    "table_tilting_ac": ("OFFSET_KEYS", "PROGRAM_SIGNS", "TableTiltingAC"),
+    "xy_table": ("XYTable",),
+})

@@ -8,8 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from nurbs_cnc.core.errors import InputError
-
-BRANCHES = ("auto", "positive", "negative")
+from nurbs_cnc.core.kinematics.branches import BRANCHES
 
 
 def _first_nonfinite(values: np.ndarray, name: str) -> None:

@@ -2,12 +2,12 @@
 uses (RunConfig's, one declaration each), the fit settings (FitOptions'), and the few that only
 one node has, declared here. No rclpy: the README's tables are generated from this module
 (nurbs_cnc.cli.settings_tables); nurbs_cnc.ros.params turns the settings into ROS parameters.
+No scipy either: a node declares its parameters before it imports what its requests need.
 """
 from __future__ import annotations
 
-from nurbs_cnc.core.fitting import FitOptions
+from nurbs_cnc.core.fitting.options import CONSTRAINTS, FitOptions
 from nurbs_cnc.core.settings import CommandDefault, Setting, settings_of
-from nurbs_cnc.io.constraint_spec import CONSTRAINTS
 from nurbs_cnc.pipeline.config import run_setting
 
 __all__ = ["NODE_PARAMETERS", "node_settings", "parameters_of"]
