@@ -220,4 +220,4 @@ def test_simulate_reads_a_programs_rotary_words_with_the_machine_it_runs_on(tmp_
     program.write_text("G21 G90\n" + "\n".join(f"G01 X{10 + i} Y{5 + i} Z0 A{i} C{2 * i}" for i in range(12)) + "\n")
     assert main(["simulate", str(program), "--machine", "xy_table", "-o", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
-    assert "A/C words need a table-tilting A/C machine, machine 'xy_table' is xy_table" in err and err.count("\n") == 1
+    assert "A/C words need a table-tilting A/C machine; machine 'xy_table' is xy_table" in err and err.count("\n") == 1

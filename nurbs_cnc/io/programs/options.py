@@ -5,6 +5,7 @@ import math
 from dataclasses import dataclass, field, fields
 
 from nurbs_cnc.core.errors import InputError
+from nurbs_cnc.core.machine import Machine
 
 __all__ = ["ReaderOptions"]
 
@@ -25,9 +26,10 @@ class ReaderOptions:
 
     Attributes
     ----------
-    machine : str
-        Machine file (name or path) whose kinematics and offsets turn non-TCP A/C words into tool
-        tip and tool axis. Default 'five_axis_trt', the thesis' table-tilting A/C machine.
+    machine : str or Machine
+        Machine file (name or path), or the Machine the process loaded already, whose kinematics
+        and offsets turn non-TCP A/C words into tool tip and tool axis. Default 'five_axis_trt',
+        the thesis' table-tilting A/C machine.
     units : str or None
         'mm' or 'inch' for CSV files without a ``# units:`` comment; None: mm. G-code (G20/G21)
         and APT (UNITS/) say their own units.
@@ -46,7 +48,7 @@ class ReaderOptions:
         they run, with a warning, as on a control whose switch is off.
     """
 
-    machine: str = _setting("five_axis_trt", "", "machine whose kinematics convert non-TCP A/C words")
+    machine: str | Machine = _setting("five_axis_trt", "", "machine whose kinematics convert non-TCP A/C words")
     units: str | None = _setting(None, "", "units of a CSV file without a units comment (None: mm)",
                                  choices=(None, "mm", "inch"))
     arc_radius_tolerance: float = _setting(0.01, "mm", "largest start/end radius difference of an arc",
@@ -55,7 +57,7 @@ class ReaderOptions:
     block_delete: bool = _setting(False, "", "skip G-code lines that start with '/'")
 
     def __post_init__(self):
-        if not isinstance(self.machine, str) or not self.machine:
+        if not isinstance(self.machine, Machine) and (not isinstance(self.machine, str) or not self.machine):
             raise InputError(f"machine must be a machine name or file, got {self.machine!r}")
         if self.units not in (None, "mm", "inch"):
             raise InputError(f"units must be 'mm', 'inch' or None, got {self.units!r}")
