@@ -1,5 +1,6 @@
 """The run as plain Python stages (no rclpy), in the order the node graph runs them.
 
+    program = load_program("part.nc")                               # an NC program -> Program (segments)
     program = prepare_program(toolpath, machine, config)          # FCP attached, feed scheduled
     result = run_offline(program, config)                         # reference -> IK -> servo/plant -> FK
     result.metrics                                                # tracking / contour / limit summary

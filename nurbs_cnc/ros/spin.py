@@ -38,10 +38,11 @@ from typing import Callable, Iterable
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 
+from nurbs_cnc.ros.nodes.parameters import EXECUTOR
 from nurbs_cnc.ros.signals import StopOnSignal
 
-EXECUTORS = ("auto", "events", "single")
-DEFAULT_EXECUTOR = "auto"
+EXECUTORS = EXECUTOR.choices            # the nodes' `executor` parameter (one declaration)
+DEFAULT_EXECUTOR = EXECUTOR.default
 
 
 def resolve(kind: str) -> str:

@@ -12,9 +12,9 @@ from nurbs_cnc.pipeline.config import run_setting
 
 __all__ = ["NODE_PARAMETERS", "node_settings", "parameters_of"]
 
-EXECUTOR = Setting("executor", str, "auto", "executor of the node's process: auto = events for a node of its own, "
-                   "waitset for the composed graph (nurbs_cnc.ros.spin)",
-                   choices=("auto", "waitset", "events", "single"), live=False)
+EXECUTOR = Setting("executor", str, "auto", "executor of the node's process: auto = rclpy's EventsExecutor, "
+                   "single = its SingleThreadedExecutor (nurbs_cnc.ros.spin)",
+                   choices=("auto", "events", "single"), live=False)
 PROGRAM = Setting("program", str, "", "CL file, toolpath JSON or example name that ~/fit_toolpath fits")
 PATH_SAMPLES = Setting("path_samples", int, 1000, "samples of the toolpath_path preview", low=2, high=100000)
 LOOKAHEAD = Setting("lookahead", int, 300, "samples the reference runs ahead of /clock", low=1, high=100000)
