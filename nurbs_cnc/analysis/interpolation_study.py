@@ -18,6 +18,7 @@ from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.core.feed.constraints import ConstraintCurve
 from nurbs_cnc.core.feed.planner import FeedScheduler
 from nurbs_cnc.core.interpolation import FeedCorrectionPolynomial, Interpolator, fit_feed_correction
+from nurbs_cnc.core.machine import DEFAULT_SAMPLE_TIME
 
 __all__ = ["DEFAULT_EPS_MSE", "METHODS", "interpolation_study"]
 
@@ -45,7 +46,7 @@ def _feed_correction(document, spline, table, eps_mse):
 
 
 def interpolation_study(document, methods=METHODS, *, eps_mse=None, feed=50.0, amax=4905.0, jmax=5.0e4,
-                        Ts=1e-3) -> dict:
+                        Ts=DEFAULT_SAMPLE_TIME) -> dict:
     """The study of ``document`` (a toolpath document with its arc-length table) as a JSON-ready
     mapping: feed [mm/s], amax [mm/s^2], jmax [mm/s^3], Ts [s], eps_mse [u^2] of a new FCP."""
     for value, name in ((feed, "feed"), (amax, "amax"), (jmax, "jmax"), (Ts, "Ts")) + (
