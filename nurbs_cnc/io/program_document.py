@@ -6,7 +6,8 @@ spline, arc-length table and feed correction polynomial, mm and rad) plus what t
 about it, and the junctions between them::
 
     {"format": "nurbs_cnc.toolpath", "version": 2, "units": {"length": "mm", "angle": "rad"},
-     "segments": [{"motion": "feed" | "rapid", "kind": "line" | "arc" | "fitted" | "rapid" | "reorient",
+     "segments": [{"motion": "feed" | "rapid",
+                   "kind": "line" | "arc" | "fitted" | "rapid" | "reorient" | "blend",
                    "feed": mm/s | null, "source_lines": [int, ...], "tool": int | null,
                    "degree": p, "knots": [...], "weights": [...] | null, "tool_tip": [[x, y, z], ...],
                    "tool_axis_top": [...] | null, "tool_axis_length": H | null, "length": S,

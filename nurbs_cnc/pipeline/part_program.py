@@ -5,8 +5,9 @@
     built.program, built.blocks, built.warnings, built.timings
 
 The stages, each below the next (toppra-like): the reader (io: G-code / APT / CSV -> blocks), the
-segmenter (core: blocks -> exact and fitted segments, junctions) and the feed correction
-polynomial of every segment (Sec. 4.2.2), so the interpolator fits nothing at run time.
+segmenter (core: blocks -> exact and fitted segments, junctions), corner blending (core: the
+corners the program's G64 P, or the blend option, allows become blend segments) and the feed
+correction polynomial of every segment (Sec. 4.2.2), so the interpolator fits nothing at run time.
 """
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ from nurbs_cnc.core.errors import ConvergenceError, InputError
 from nurbs_cnc.core.fitting import FitOptions
 from nurbs_cnc.core.interpolation.fcp_fit import fit_feed_correction
 from nurbs_cnc.core.program import BlockProgram, Program, SegmentOptions, segment_program
+from nurbs_cnc.core.program.blending import BlendOptions, blend_corners, corner_tolerances
 from nurbs_cnc.io.programs import ReaderOptions, read_program
 
 __all__ = ["ProgramBuild", "ProgramOptions", "attach_segment_fcps", "build_program", "load_program"]
@@ -35,6 +37,8 @@ class ProgramOptions:
         Corner, tangent and fit-run rules.
     fit : FitOptions
         The fitter's settings for the fitted runs (Ch. 3).
+    blend : BlendOptions
+        Corner blending: as the program's G64 P asks (default), off, or one tolerance for all.
     fcp_eps : float or None
         Mean-square tolerance of every segment's feed correction polynomial (Eq. 4.17, [u]^2);
         None: none attached. Default 1e-12, the spiral's.
@@ -45,11 +49,13 @@ class ProgramOptions:
     reader: ReaderOptions = field(default_factory=ReaderOptions)
     segment: SegmentOptions = field(default_factory=SegmentOptions)
     fit: FitOptions = field(default_factory=FitOptions)
+    blend: BlendOptions = field(default_factory=BlendOptions)
     fcp_eps: float | None = 1e-12
     format: str | None = None
 
     def __post_init__(self):
-        for name, kind in (("reader", ReaderOptions), ("segment", SegmentOptions), ("fit", FitOptions)):
+        for name, kind in (("reader", ReaderOptions), ("segment", SegmentOptions), ("fit", FitOptions),
+                           ("blend", BlendOptions)):
             if not isinstance(getattr(self, name), kind):
                 raise InputError(f"{name} must be a {kind.__name__}, got {type(getattr(self, name)).__name__}")
         if self.fcp_eps is not None and not (isinstance(self.fcp_eps, float) and 0.0 < self.fcp_eps < 1e-2):
@@ -65,7 +71,7 @@ class ProgramBuild:
     status: str
     warnings: tuple[str, ...]
     counts: dict
-    timings: dict   # seconds: read, segment, fcp
+    timings: dict   # seconds: read, segment, blend, fcp
 
 
 def attach_segment_fcps(program: Program, eps: float) -> tuple[Program, list[str]]:
@@ -85,7 +91,8 @@ def attach_segment_fcps(program: Program, eps: float) -> tuple[Program, list[str
 
 
 def build_program(path: str | Path, options: ProgramOptions | None = None) -> ProgramBuild:
-    """Read, segment and (unless ``fcp_eps`` is None) attach the feed correction polynomials."""
+    """Read, segment, blend the corners the options allow and (unless ``fcp_eps`` is None)
+    attach the feed correction polynomials."""
     options = options or ProgramOptions()
     t0 = time.perf_counter()
     blocks = read_program(path, options.format, options.reader)
@@ -93,12 +100,27 @@ def build_program(path: str | Path, options: ProgramOptions | None = None) -> Pr
     result = segment_program(blocks, options.segment, options.fit)
     t2 = time.perf_counter()
     program, warnings = result.program, list(result.warnings)
+    program = blend_corners(program, corner_tolerances(program, blocks, options.blend), options.blend)
+    warnings += _blend_warnings(blocks, options.blend)
+    counts = {**result.counts, "blend": program.extra["blending"]["blends"],
+              "stops": sum(j.kind == "stop" for j in program.junctions)}
+    t3 = time.perf_counter()
     if options.fcp_eps is not None:
         program, fcp_warnings = attach_segment_fcps(program, options.fcp_eps)
         warnings += fcp_warnings
-    t3 = time.perf_counter()
-    return ProgramBuild(program, blocks, result.status, tuple(warnings), result.counts,
-                        {"read": t1 - t0, "segment": t2 - t1, "fcp": t3 - t2})
+    t4 = time.perf_counter()
+    return ProgramBuild(program, blocks, result.status, tuple(warnings), counts,
+                        {"read": t1 - t0, "segment": t2 - t1, "blend": t3 - t2, "fcp": t4 - t3})
+
+
+def _blend_warnings(blocks: BlockProgram, options: BlendOptions) -> list[str]:
+    """A G64 without P, read under corner_blend 'program': LinuxCNC would not bound its blends."""
+    bare = next((b for b in blocks.blocks if b.blend == 0.0), None)
+    if bare is None or options.corner_blend != "program":
+        return []
+    return [f"{bare.where(blocks.source)}: G64 without P: LinuxCNC blends its corners with no bound on the "
+            f"deviation; they are blended within g64_tolerance = {options.g64_tolerance:g} mm (give G64 P<tol>, "
+            f"or set corner_blend)"]
 
 
 def load_program(path: str | Path, options: ProgramOptions | None = None) -> Program:

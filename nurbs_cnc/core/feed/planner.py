@@ -49,6 +49,9 @@ from nurbs_cnc.core.feed.limited_jerk import (
 from nurbs_cnc.core.feed.profile import FeedProfile, Segment, profile_from_pieces
 
 LEVEL_RATIOS = (1.1, 1.2, 1.4)
+#: A run of the partition stops growing where lumping its cells at its minimum would cost more
+#: than this many interpolation periods (:func:`_partition`).
+LUMP_LOSS_PERIODS = 10.0
 SCALE_ROUNDS = 6
 MAX_SAMPLES = 1e9          # a schedule longer than this many interpolation periods is refused
 MIN_PIECE = 1e-13          # relative [s / s]: shorter phases do not advance the clock and are dropped
@@ -501,22 +504,31 @@ def _chain(pieces):
                  if seg["t1"] > seg["t0"]]
 
 
-def _partition(cells: np.ndarray, ratio: float, stops=()) -> list[tuple[int, int]]:
+def _partition(cells: np.ndarray, ratio: float, stops=(), lengths=None, max_loss: float = math.inf
+               ) -> list[tuple[int, int]]:
     """Greedy runs of cells whose max / min stays below ``ratio``, as (lo, hi) point indices; a
-    run also ends at every stop point."""
+    run also ends at every stop point. With the cells' ``lengths`` [mm], a run also ends where
+    running it all at its minimum would cost more than ``max_loss`` [s] over each cell's own
+    level, sum len (1 / min - 1 / v): a long straight cell is not lumped with the first few
+    slower cells of a curve it runs into (a line into a blend or a fitted curve)."""
     runs = []
     start = 0
     values = cells.tolist()
+    widths = [0.0] * len(values) if lengths is None else np.asarray(lengths, float).tolist()
     stops = set(stops)
     lo = hi = values[0]
+    length, own = widths[0], widths[0] / values[0] if values[0] > 0 else 0.0
     for i in range(1, len(values)):
-        v = values[i]
+        v, w = values[i], widths[i]
         new_lo, new_hi = min(lo, v), max(hi, v)
-        if new_hi > ratio * new_lo or i in stops:
+        new_length, new_own = length + w, own + (w / v if v > 0 else 0.0)
+        lumped = new_lo > 0 and new_length / new_lo - new_own > max_loss
+        if new_hi > ratio * new_lo or i in stops or lumped:
             runs.append((start, i))
             start, lo, hi = i, v, v
+            length, own = w, (w / v if v > 0 else 0.0)
         else:
-            lo, hi = new_lo, new_hi
+            lo, hi, length, own = new_lo, new_hi, new_length, new_own
     runs.append((start, len(values)))
     return runs
 
@@ -616,15 +628,19 @@ class FeedScheduler:
         best, candidates, planned = None, {}, {}
         caps = _LazyRangeMins(curve.ladder)
         stops = curve.stops.tolist()
+        lengths = np.diff(curve.s)
         for ratio in self.ratios:
-            runs = _partition(envelope, ratio, stops)
-            key = tuple(runs)
-            if key not in planned:
-                planned[key] = self._level_chains(curve, runs, caps, positive)
-            duration, plan, nodes = planned[key]
-            candidates[ratio] = duration
-            if best is None or duration < best[0]:
-                best = (duration, ratio, plan, nodes)
+            # Each ratio's plain partition, and the one that also keeps long cells off the level of
+            # their slower neighbours (when it differs): the faster plan is kept.
+            for runs in (_partition(envelope, ratio, stops),
+                         _partition(envelope, ratio, stops, lengths, LUMP_LOSS_PERIODS * curve.Ts)):
+                key = tuple(runs)
+                if key not in planned:
+                    planned[key] = self._level_chains(curve, runs, caps, positive)
+                duration, plan, nodes = planned[key]
+                candidates[ratio] = min(duration, candidates.get(ratio, math.inf))
+                if best is None or duration < best[0]:
+                    best = (duration, ratio, plan, nodes)
         duration, ratio, plan, nodes = best
         pieces, segments = plan.realize(nodes)
         duration = sum(d for d, _ in pieces)

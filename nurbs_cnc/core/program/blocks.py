@@ -92,6 +92,10 @@ class Block:
         Spindle speed [rev/min], negative counterclockwise (M4), 0 stopped (M5); None: never set.
     stop_before : str
         Non-empty when the program stops before this block (M0, M1, G4 dwell, OPSTOP, ...): why.
+    blend : float or None
+        The path blending mode the block was programmed in (RS274NGC, modal): G64 P<tol> gives
+        the tolerance [mm] within which the corner at the block's end may be rounded, 0 a G64
+        without a P (LinuxCNC: no bound); None: exact stop (G61, G61.1) or no blending word.
     line : int
         1-based source line of the block (the first line of a continued APT statement).
     text : str
@@ -112,6 +116,7 @@ class Block:
     tool: int | None = None
     spindle: float | None = None
     stop_before: str = ""
+    blend: float | None = None
     line: int = 0
     text: str = ""
 
@@ -146,6 +151,8 @@ class Block:
             raise InputError(f"{where}: feed must be a number in (0, {MAX_FEED:g}] mm/s, got {self.feed!r}")
         if self.duration is not None and not (math.isfinite(self.duration) and self.duration > 0):
             raise InputError(f"{where}: block time must be a finite number > 0 [s], got {self.duration!r}")
+        if self.blend is not None and not (math.isfinite(self.blend) and 0.0 <= self.blend <= MAX_COORDINATE):
+            raise InputError(f"{where}: the blending tolerance must be a number >= 0 [mm], got {self.blend!r}")
 
     # -- what the move is --------------------------------------------------------------------
     @property

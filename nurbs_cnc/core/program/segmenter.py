@@ -40,7 +40,7 @@ from nurbs_cnc.core.fitting import FitOptions, fit_toolpath
 from nurbs_cnc.core.program.blocks import Block, BlockProgram
 from nurbs_cnc.core.program.curves import arc_spline, helix_spline, line_spline, segment_table
 from nurbs_cnc.core.program.deviation import polyline_deviation
-from nurbs_cnc.core.program.segments import Junction, Program, Segment
+from nurbs_cnc.core.program.segments import KINDS, Junction, Program, Segment, corner_reason
 
 __all__ = ["SegmentOptions", "SegmentResult", "SegmentStatus", "segment_program"]
 
@@ -395,7 +395,7 @@ def _junction(a: Segment, b: Segment, reason: str, tangent: float, line: int) ->
     if reason:
         return Junction("stop", turn, reason)
     if turn > tangent:
-        return Junction("stop", turn, f"corner of {math.degrees(turn):.3g} deg at line {line}")
+        return Junction("stop", turn, corner_reason(turn, line))
     if ra is not None and rb is not None and float(np.linalg.norm(ra - rb)) > math.tan(tangent):
         return Junction("stop", turn, f"tool-axis rate changes at line {line}")
     return Junction("tangent", turn, "")
@@ -427,7 +427,7 @@ def segment_program(blocks, options: SegmentOptions | None = None, fit: FitOptio
     segments = [segment for segment, _, _ in items]
     junctions = tuple(_junction(a, b, _hard_break(last, first), classifier.tangent, first.line)
                       for (a, _, last), (b, first, _) in zip(items[:-1], items[1:]))
-    counts = {kind: sum(s.kind == kind for s in segments) for kind in ("line", "arc", "fitted", "rapid", "reorient")}
+    counts = {kind: sum(s.kind == kind for s in segments) for kind in KINDS}
     counts["blocks"] = len(block_list)
     counts["stops"] = sum(j.kind == "stop" for j in junctions)
     warnings = tuple(getattr(blocks, "warnings", ())) + tuple(fitter.warnings)

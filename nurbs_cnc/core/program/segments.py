@@ -15,20 +15,29 @@ import numpy as np
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.core.geometry import ArcLengthTable, DoubleSpline
 
-__all__ = ["JUNCTIONS", "KINDS", "MOTIONS", "Junction", "Program", "Segment"]
+__all__ = ["CORNER_REASON", "JUNCTIONS", "KINDS", "MOTIONS", "Junction", "Program", "Segment", "corner_reason"]
 
 #: "feed": cutting moves (G1/G2/G3, fitted CL points) at the programmed feed; "rapid": G0 / RAPID.
 MOTIONS = ("feed", "rapid")
 #: What the geometry is: an exact line, an exact arc (rational quadratic; a helix: a cubic within
-#: the segmenter's helix tolerance), a fitted run, a rapid, or a tool-axis turn about a standing
+#: the segmenter's helix tolerance), a fitted run, a rapid, a tool-axis turn about a standing
 #: tip ("reorient": its ``table`` measures the tool-axis point, H mm up the axis, whose path is
-#: the circle of radius H; a feed or a rapid move).
-KINDS = ("line", "arc", "fitted", "rapid", "reorient")
+#: the circle of radius H; a feed or a rapid move), or the curvature-continuous curve that
+#: replaces a corner within a tolerance ("blend", :mod:`.blending`).
+KINDS = ("line", "arc", "fitted", "rapid", "reorient", "blend")
 #: "stop": the feed is zero at the junction (a corner, a motion or tool change, a program stop);
 #: "tangent": tangent-continuous, the feed runs through; "blend": a corner replaced by a blend.
 JUNCTIONS = ("stop", "tangent", "blend")
 #: Segments must meet within this distance [mm].
 CONTINUITY_TOL = 1e-6
+#: How the segmenter's reason of a geometric corner starts: a 'stop' junction for no other cause
+#: (no rapid, tool, feed-mode or spindle change, no program or exact stop), so it may be blended.
+CORNER_REASON = "corner of "
+
+
+def corner_reason(turn: float, line: int) -> str:
+    """The reason of a 'stop' junction that is a corner turning ``turn`` [rad] at source ``line``."""
+    return f"{CORNER_REASON}{math.degrees(turn):.3g} deg at line {line}"
 
 
 def _choice(value, name: str, choices) -> str:
@@ -113,7 +122,8 @@ class Junction:
 
     kind : 'stop', 'tangent' or 'blend' (see :data:`JUNCTIONS`); turn : angle between the
     incoming and outgoing tool-tip tangents [rad]; reason : why the feed stops there (for
-    messages, e.g. "corner of 90 deg at line 12", "rapid", "tool change").
+    messages, e.g. "corner of 90 deg at line 12", "rapid", "tool change"), or, at a 'blend'
+    junction, which corner the blend replaced.
     """
 
     kind: str = "stop"
@@ -124,6 +134,12 @@ class Junction:
         _choice(self.kind, "junction kind", JUNCTIONS)
         if not (isinstance(self.turn, (int, float)) and math.isfinite(self.turn) and 0.0 <= self.turn <= math.pi + 1e-12):
             raise InputError(f"junction turn must be an angle in [0, pi] rad, got {self.turn!r}")
+
+    @property
+    def is_corner(self) -> bool:
+        """A 'stop' only because the path turns there (:func:`corner_reason`): nothing but the
+        geometry stops the feed, so a blend may replace it."""
+        return self.kind == "stop" and self.reason.startswith(CORNER_REASON)
 
 
 @dataclass(frozen=True)

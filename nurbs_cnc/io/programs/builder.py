@@ -60,7 +60,8 @@ class BlockBuilder:
 
     def add(self, motion: str, start, end, axis_start=None, axis_end=None, *, centre=None, normal=None,
             turns: int = 0, feed=None, feed_mode: str = "per_minute", inverse_time=None, tool=None, spindle=None,
-            stop_before: str = "", line: int = 0, text: str = "", quiet: bool = False) -> Block | None:
+            stop_before: str = "", blend: float | None = None, line: int = 0, text: str = "",
+            quiet: bool = False) -> Block | None:
         """Append one move (workpiece frame, mm); returns the Block, or None for a move that goes
         nowhere (with a warning unless ``quiet``: a move that only sets where the tool starts).
         ``inverse_time`` is G93's F [1/min]: the block takes 60 / F s."""
@@ -76,7 +77,7 @@ class BlockBuilder:
         try:
             block = Block(motion, start, end, axis_start, axis_end, centre=centre, normal=normal, turns=turns,
                           feed=feed, feed_mode=feed_mode, duration=duration, tool=tool, spindle=spindle,
-                          stop_before=stop, line=line, text=text)
+                          stop_before=stop, blend=blend, line=line, text=text)
         except InputError as error:
             raise InputError(f"{self.source}:{str(error).removeprefix('line ')}") from None
         if block.is_zero:

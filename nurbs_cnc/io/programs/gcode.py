@@ -5,8 +5,8 @@ What is read
 * Motion: G0, G1, G2, G3 (I J K offsets or R radius, in G17 / G18 / G19; full circles; helical
   arcs; P turns), G80 (motion off). G90 / G91 distance, G90.1 / G91.1 arc centres (incremental
   by default, as in LinuxCNC). G20 / G21 units. G93 inverse time, G94 per minute, G95 per
-  revolution feeds. G4 dwell, G9 / G61 exact stop (the feed stops there), G64 P (the blend
-  tolerance it asks for is kept). G54-G59.3 (one work offset per program). G40, G43 H, G49.
+  revolution feeds. G4 dwell, G9 / G61 / G61.1 exact stop (the feed stops there), G64 [P]
+  (each block keeps the blending mode it was programmed in: ``Block.blend``). G54-G59.3 (one work offset per program). G40, G43 H, G49.
 * Tool axis: A C words (degrees) or I J K words on G0 / G1 (a direction). Outside TCP mode the
   words are machine axis positions (ISO 841: the tool relative to the workpiece) and go through
   the machine file's kinematics and offsets (:meth:`TableTiltingAC.from_program`). In TCP mode
@@ -114,6 +114,7 @@ class _Move:
     tool: int | None
     spindle: float | None
     stop_before: str
+    blend: float | None          # the G64 P tolerance in effect [mm] (0: G64 alone; None: exact stop)
     retract: bool                # G28 / G30 / G53: up to the clearance height, filled in later
     z_absolute: bool             # the move's line gave Z in absolute mode
     from_unknown: bool           # the move starts before the program has put every axis somewhere
@@ -140,6 +141,7 @@ class _Interpreter:
         self.spindle, self.speed, self.selected, self.tool = None, None, None, None
         self.tcp = options.tcp
         self.work_offset, self.exact_stop = None, False
+        self.blend = None                              # G64 P [mm] in effect (None: G61 or no word)
         self.pending_stop, self.ended = "", False
         self.warned_no_feed, self.tolerances = False, {}
 
@@ -252,11 +254,14 @@ class _Interpreter:
                                      f"this reader has one workpiece frame per program (split the program)")
                 self.work_offset = code
         if 61 in g or 61.1 in g:
-            self.exact_stop = True
+            self.exact_stop, self.blend = True, None
         if 64 in g:
             self.exact_stop = False
+            if values.get("P", 0.0) < 0.0:
+                raise InputError(f"{where}: G64 P{values['P']:g}: the path tolerance cannot be negative")
+            self.blend = values.get("P", 0.0) * self.scale     # 0: G64 alone, LinuxCNC's "no bound"
             if "P" in values:
-                self.tolerances["blend"] = values["P"] * self.scale
+                self.tolerances["blend"] = self.blend
         if 90 in g or 91 in g:
             self.absolute = 90 in g
         if 90.1 in g or 91.1 in g:
@@ -424,7 +429,7 @@ class _Interpreter:
         stop = self.pending_stop or (f"exact stop G61 (line {number})" if self.exact_stop and self.moves else "")
         self.moves.append(_Move(motion, end, None if axis is None else axis.copy(), self.tcp, arc, feed,
                                 self.feed_mode if motion != "rapid" else "per_minute", inverse, self.tool,
-                                self.spindle, stop, retract, "Z" in values and self.absolute and not retract,
+                                self.spindle, stop, self.blend, retract, "Z" in values and self.absolute and not retract,
                                 bool(np.isnan(self.position[:3]).any()), number, text))
         self.pending_stop = ""
         self.position = end
@@ -570,5 +575,5 @@ def parse_gcode_program(text: str, *, source: str = "<string>", options: ReaderO
         builder.add(move.motion, tip[k], tip[k + 1], a0, a1, centre=centre, normal=normal,
                     turns=move.arc[2] if move.arc else 0, feed=move.feed, feed_mode=move.feed_mode,
                     inverse_time=move.inverse_time, tool=move.tool, spindle=move.spindle,
-                    stop_before=move.stop_before, line=move.line, text=move.text, quiet=move.from_unknown or move.retract)
+                    stop_before=move.stop_before, blend=move.blend, line=move.line, text=move.text, quiet=move.from_unknown or move.retract)
     return builder.program("gcode", interp.units_set or "mm", interp.tolerances)
