@@ -51,6 +51,10 @@ def register(subparsers) -> None:
                          help="largest rounding of a vertex a fit may make, (l/2) tan(turn/4) (default: 0.05)")
     program.add_argument("--tangent-angle", type=float, default=0.1, metavar="DEG",
                          help="largest turn between segments the feed runs through without stopping (default: 0.1)")
+    program.add_argument("--corner-blend", default="program", metavar="program|off|MM",
+                         help="corner blending: 'program' (as its G64 P asks; G61 / G9 and programs without a "
+                              "blending word stop at every corner), 'off' (exact stop everywhere) or a tolerance "
+                              "in mm for every corner (default: program)")
     add_settings(parser.add_argument_group("fit (thesis Sec. 3.4)"), settings_of(FitOptions) + (CONSTRAINTS,),
                  command="fit")
     out = parser.add_argument_group("output")
@@ -131,6 +135,7 @@ def run(args) -> int:
 def _program_options(args, fit, fmt):
     from nurbs_cnc.core.errors import InputError
     from nurbs_cnc.core.program import SegmentOptions
+    from nurbs_cnc.core.program.blending import BlendOptions
     from nurbs_cnc.io.programs import ReaderOptions
     from nurbs_cnc.pipeline.part_program import ProgramOptions
 
@@ -140,7 +145,7 @@ def _program_options(args, fit, fmt):
                                  arc_radius_tolerance=args.arc_radius_tolerance, tcp=args.tcp),
             segment=SegmentOptions(corner_angle=args.corner_angle, corner_tolerance=args.corner_tolerance,
                                    tangent_angle=args.tangent_angle, arc_eps=args.arc_eps),
-            fit=fit, fcp_eps=_fcp_eps(args), format=fmt)
+            blend=BlendOptions(corner_blend=args.corner_blend), fit=fit, fcp_eps=_fcp_eps(args), format=fmt)
     except InputError as error:
         raise InputError(f"option: {error}") from None
 
@@ -148,7 +153,8 @@ def _program_options(args, fit, fmt):
 def _program_summary(built) -> str:
     counts = built.counts
     kinds = ", ".join(f"{counts[k]} {name}" for k, name in (("line", "lines"), ("arc", "arcs"), ("fitted", "fitted"),
-                                                              ("rapid", "rapids"), ("reorient", "reorientations"))
+                                                              ("rapid", "rapids"), ("reorient", "reorientations"),
+                                                              ("blend", "blends"))
                       if counts.get(k))
     return (f"{counts['blocks']} blocks -> {len(built.program)} segments ({kinds}), {counts['stops']} stops, "
             f"{built.program.length:.3f} mm")

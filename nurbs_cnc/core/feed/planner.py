@@ -49,9 +49,6 @@ from nurbs_cnc.core.feed.limited_jerk import (
 from nurbs_cnc.core.feed.profile import FeedProfile, Segment, profile_from_pieces
 
 LEVEL_RATIOS = (1.1, 1.2, 1.4)
-#: A run of the partition stops growing where lumping its cells at its minimum would cost more
-#: than this many interpolation periods (:func:`_partition`).
-LUMP_LOSS_PERIODS = 10.0
 SCALE_ROUNDS = 6
 MAX_SAMPLES = 1e9          # a schedule longer than this many interpolation periods is refused
 MIN_PIECE = 1e-13          # relative [s / s]: shorter phases do not advance the clock and are dropped
@@ -504,31 +501,36 @@ def _chain(pieces):
                  if seg["t1"] > seg["t0"]]
 
 
-def _partition(cells: np.ndarray, ratio: float, stops=(), lengths=None, max_loss: float = math.inf
-               ) -> list[tuple[int, int]]:
+def _scale_envelope(curve: ConstraintCurve, envelope: np.ndarray, positive) -> np.ndarray:
+    """The cells' envelope, halved where the path's usual transition scale (the largest one that
+    allows half the envelope on most cells) allows less than half of it: the same envelope when
+    the ladder has a single scale or no such scale exists."""
+    if len(positive) < 2:
+        return envelope
+    for k in positive:
+        row = np.minimum(curve.ladder[k][:-1], curve.ladder[k][1:])
+        low = row < 0.5 * envelope
+        if np.count_nonzero(low) <= 0.5 * low.size:
+            return np.where(low, 0.5 * envelope, envelope)
+    return envelope
+
+
+def _partition(cells: np.ndarray, ratio: float, stops=()) -> list[tuple[int, int]]:
     """Greedy runs of cells whose max / min stays below ``ratio``, as (lo, hi) point indices; a
-    run also ends at every stop point. With the cells' ``lengths`` [mm], a run also ends where
-    running it all at its minimum would cost more than ``max_loss`` [s] over each cell's own
-    level, sum len (1 / min - 1 / v): a long straight cell is not lumped with the first few
-    slower cells of a curve it runs into (a line into a blend or a fitted curve)."""
+    run also ends at every stop point."""
     runs = []
     start = 0
     values = cells.tolist()
-    widths = [0.0] * len(values) if lengths is None else np.asarray(lengths, float).tolist()
     stops = set(stops)
     lo = hi = values[0]
-    length, own = widths[0], widths[0] / values[0] if values[0] > 0 else 0.0
     for i in range(1, len(values)):
-        v, w = values[i], widths[i]
+        v = values[i]
         new_lo, new_hi = min(lo, v), max(hi, v)
-        new_length, new_own = length + w, own + (w / v if v > 0 else 0.0)
-        lumped = new_lo > 0 and new_length / new_lo - new_own > max_loss
-        if new_hi > ratio * new_lo or i in stops or lumped:
+        if new_hi > ratio * new_lo or i in stops:
             runs.append((start, i))
             start, lo, hi = i, v, v
-            length, own = w, (w / v if v > 0 else 0.0)
         else:
-            lo, hi, length, own = new_lo, new_hi, new_length, new_own
+            lo, hi = new_lo, new_hi
     runs.append((start, len(values)))
     return runs
 
@@ -628,12 +630,14 @@ class FeedScheduler:
         best, candidates, planned = None, {}, {}
         caps = _LazyRangeMins(curve.ladder)
         stops = curve.stops.tolist()
-        lengths = np.diff(curve.s)
+        scaled = _scale_envelope(curve, envelope, positive)
         for ratio in self.ratios:
-            # Each ratio's plain partition, and the one that also keeps long cells off the level of
-            # their slower neighbours (when it differs): the faster plan is kept.
-            for runs in (_partition(envelope, ratio, stops),
-                         _partition(envelope, ratio, stops, lengths, LUMP_LOSS_PERIODS * curve.Ts)):
+            # Each ratio's partition of the envelope and, where the full-scale limit drops well
+            # below it (a short tight curve, e.g. a corner blend, that only the lowest transition
+            # scales can run at the envelope), the partition that also ends runs there, so the
+            # long cells around it keep their own scale: the faster plan is kept.
+            for cells in (envelope, scaled):
+                runs = _partition(cells, ratio, stops)
                 key = tuple(runs)
                 if key not in planned:
                     planned[key] = self._level_chains(curve, runs, caps, positive)

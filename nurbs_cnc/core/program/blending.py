@@ -66,6 +66,8 @@ BLENDABLE = ("line", "arc", "fitted")
 #: Samples of a blend in its parameter for the dense check (odd: t = 1/2, the apex of a line
 #: corner, is one of them).
 CHECK_SAMPLES = 1025
+#: Samples between the two neighbours of the largest sampled deviation (:func:`_check`).
+REFINE_SAMPLES = 257
 #: The removed pieces of curved segments are sampled so densely that their chords stray at most
 #: this share of the tolerance from them (the bound is added to the measured distances).
 CHORD_SHARE = 1e-3
@@ -353,14 +355,20 @@ class _Check:
 
 
 def _check(blend: DoubleSpline, corner: np.ndarray, pieces) -> _Check:
-    samples = blend.tool_tip(np.linspace(0.0, 1.0, CHECK_SAMPLES))
+    t = np.linspace(0.0, 1.0, CHECK_SAMPLES)
+    samples = blend.tool_tip(t)
     apex = float(np.min(np.linalg.norm(samples - corner, axis=1)))
-    distance = np.full(samples.shape[0], np.inf)
-    slack = 0.0
-    for vertices, bound in pieces:
-        distance = np.minimum(distance, _distance_to_polyline(samples, vertices))
-        slack = max(slack, bound)
-    return _Check(apex, float(distance.max()) + slack)
+    slack = max(bound for _, bound in pieces)
+
+    def distance(points):
+        return np.min([_distance_to_polyline(points, vertices) for vertices, _ in pieces], axis=0)
+
+    d = distance(samples)
+    # the distance from two meeting pieces peaks sharply (a kink where the nearest piece
+    # changes): the samples around the largest are refined so the peak is not stepped over
+    k = int(np.argmax(d))
+    fine = blend.tool_tip(np.linspace(t[max(k - 1, 0)], t[min(k + 1, t.size - 1)], REFINE_SAMPLES))
+    return _Check(apex, max(float(d[k]), float(distance(fine).max())) + slack)
 
 
 # -- one corner --------------------------------------------------------------------------------

@@ -294,3 +294,28 @@ def test_blended_program_schedules_faster_within_the_drive_limits():
     j = (a[2:] - a[:-2]) / (2 * Ts)
     for x, name in ((v, "velocity"), (a, "acceleration"), (j, "jerk")):
         assert (np.abs(x).max(axis=0) / np.asarray(machine.limits(name))).max() <= 1.01, name
+
+
+def test_turning_tool_axis_runs_on_through_the_blend():
+    """Lines whose tool axes turn: the blend's tool-axis point meets both sides' with the same
+    position, rate and second rate per mm of tip travel, so the orientation runs on."""
+    z = np.array([0.0, 0.0, 1.0])
+    tilt = np.array([0.0, math.sin(0.3), math.cos(0.3)])
+    other = np.array([math.sin(0.2), 0.0, math.cos(0.2)])
+    blocks = [Block("linear", [0, 0, 0], [10, 0, 0], z, tilt, feed=20.0, line=1),
+              Block("linear", [10, 0, 0], [10, 10, 0], tilt, other, feed=20.0, line=2)]
+    program = segment_program(blocks).program
+    blended = blend_corners(program, 0.05)
+    assert [s.kind for s in blended.segments] == ["line", "blend", "line"]
+    assert_valid(blended)
+
+    def top_rates(spline, u):
+        D, E = spline.tool_tip.derivatives(u, 2), spline.tool_axis_top.derivatives(u, 2)
+        speed = np.linalg.norm(D[1])
+        rate = D[1] @ D[2] / speed
+        return E[0], E[1] / speed, E[2] / speed**2 - E[1] * rate / speed**3
+
+    before, blend, after = (s.spline for s in blended.segments)
+    for (a, ua), (b, ub) in (((before, before.domain[1]), (blend, 0.0)), ((blend, 1.0), (after, after.domain[0]))):
+        for x, y in zip(top_rates(a, ua), top_rates(b, ub)):
+            np.testing.assert_allclose(x, y, atol=1e-9 * max(1.0, np.abs(x).max()))
