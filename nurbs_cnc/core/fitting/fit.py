@@ -23,10 +23,12 @@ from nurbs_cnc.core.fitting.knot_vector import initial_control_point_count
 from nurbs_cnc.core.fitting.lower_spline import ObjectiveWeights
 from nurbs_cnc.core.fitting.options import FitOptions
 from nurbs_cnc.core.fitting.parameters import chord_lengths
+from nurbs_cnc.core.fitting.polyline import cl_polyline
 from nurbs_cnc.core.fitting.result import FitResult, IterationRecord
 from nurbs_cnc.core.fitting.tolerance_loop import FitProblem, run_tolerance_loop
 
 __all__ = ["FitOptions", "fit_toolpath", "prepare_problem"]
+
 
 def _as_points(cl) -> tuple[np.ndarray, np.ndarray | None, str]:
     if hasattr(cl, "positions"):
@@ -103,28 +105,39 @@ def prepare_problem(cl, options: FitOptions) -> FitProblem:
     if closed:
         q[-1] = q[0]
     upper_closed = bool(closed and O is not None and np.arccos(np.clip(O[0] @ O[-1], -1, 1)) <= 1e-6)
+    polyline = cl_polyline(q, O, closed=closed, tol=options.tol_position or 0.0,
+                           resample_long_spans=options.resample_long_spans)
+    rows = polyline.data_rows
 
     start_order = min(options.start_continuity, p)
     if options.end_tangent and closed:
         raise InputError("end_tangent is for open paths: a closed path's seam already carries the start's "
                          f"C^{start_order} conditions")
     end_order = start_order if closed else int(options.end_tangent)
+    periodic = min(2, p - 1) if closed and start_order == 0 else 0
     n_fixed = start_order + 1 + end_order + 1
     n_points = q.shape[0]
-    minimum = max(p + 1, n_fixed + 1)
+    minimum = max(p + 1, n_fixed + 1 + periodic)
     if n_points < minimum:
-        raise InputError(f"{n_points} points are too few for a degree-{p} fit with C^{start_order} "
+        raise InputError(f"{n_points} points are too few for a degree-{p} fit with C^{max(start_order, periodic)} "
                          f"{'seam' if closed else 'start'}: at least {minimum} are needed "
                          f"(or lower start_continuity)")
-    cap = n_points if options.max_control_points is None else options.max_control_points
-    if cap > n_points:
-        raise InputError(f"max_control_points = {cap} exceeds the {n_points} data points")
-    initial = initial_control_point_count(n_points) if options.initial_control_points is None \
-        else options.initial_control_points
-    initial = max(initial, minimum)
-    if initial > cap:
-        raise InputError(f"the fit starts with {initial} control points, above max_control_points = {cap} "
-                         f"(at least {minimum} are needed for degree {p})")
+    n_rows = polyline.points.shape[0]  # the data and the samples of straight spans
+    cap = n_rows if options.max_control_points is None else options.max_control_points
+    if cap > n_rows:
+        raise InputError(f"max_control_points = {cap} exceeds the {n_rows} data points"
+                         + (f" (with {n_rows - n_points} samples of straight spans)" if n_rows > n_points else ""))
+    initial = options.initial_control_points
+    if initial is None and options.knot_placement == "averaged":
+        initial = initial_control_point_count(polyline.points.shape[0])
+    if initial is not None:
+        initial = max(initial, minimum)
+        if initial > cap:
+            raise InputError(f"the fit starts with {initial} control points, above max_control_points = {cap} "
+                             f"(at least {minimum} are needed for degree {p})")
+    if cap < minimum:
+        raise InputError(f"max_control_points = {cap} is below the {minimum} control points a degree-{p} fit "
+                         f"with these end conditions needs")
 
     constraints = []
     for c in options.constraints:
@@ -135,27 +148,30 @@ def prepare_problem(cl, options: FitOptions) -> FitProblem:
         index = int(c.index) % keep.size
         if not keep[index]:
             raise InputError(f"constraint at point {index}: the point was dropped as a duplicate")
-        constraints.append(replace(c, index=int(index_map[index])))
-    constraints = validate_constraints(constraints, n_points, q.shape[1], start_order=start_order,
+        constraints.append(replace(c, index=int(rows[index_map[index]])))
+    constraints = validate_constraints(constraints, polyline.points.shape[0], q.shape[1], start_order=start_order,
                                        end_order=end_order)
     # The constraints need free control points: d (n + 1 - n_fixed) unknowns must exceed their rows.
-    rows = sum(q.shape[1] - 1 if isinstance(c, TangentConstraint) else q.shape[1] for c in constraints)
-    if rows:
-        needed = n_fixed + -(-rows // q.shape[1]) + 1
-        if needed > min(cap, n_points):
+    rows_needed = sum(q.shape[1] - 1 if isinstance(c, TangentConstraint) else q.shape[1] for c in constraints)
+    if rows_needed:
+        needed = n_fixed + -(-rows_needed // q.shape[1]) + 1 + periodic
+        if needed > cap:
             raise InputError(f"the {len(constraints)} constraint(s) need at least {needed} control points; "
-                             f"the cap is {min(cap, n_points)}")
-        initial = max(initial, needed)
+                             f"the cap is {cap}")
+        minimum = max(minimum, needed)
+        if initial is not None:
+            initial = max(initial, needed)
     return FitProblem(
-        q=q, orientation=O, closed=closed, degree=p,
+        polyline=polyline, closed=closed, degree=p,
         weights=ObjectiveWeights(gamma=float(options.gamma), beta=float(options.beta), alpha=float(options.alpha)),
         tol_position=options.tol_position, tol_chord=options.tol_chord,
         tol_orientation=options.tol_orientation if O is not None else None,
-        initial_control_points=int(initial), max_control_points=int(cap),
+        initial_control_points=None if initial is None else int(initial), max_control_points=int(cap),
         tool_axis_length=float(options.tool_axis_length), start_order=start_order, end_order=end_order,
-        derivative_window=options.derivative_window, constraints=constraints,
+        periodic=periodic, derivative_window=options.derivative_window, constraints=constraints,
         insertions=options.insertions_per_iteration, dropped_points=dropped, source=source,
-        upper_closed=upper_closed)
+        upper_closed=upper_closed, scale_free=options.weighting == "scale_free", remove_knots=options.remove_knots,
+        minimum_control_points=int(minimum), n_data=int(n_points))
 
 
 def fit_toolpath(cl, options: FitOptions | None = None, *,

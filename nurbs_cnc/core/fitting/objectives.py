@@ -62,12 +62,50 @@ def _kron_identity(A: sp.spmatrix, d: int) -> sp.csr_array:
     return sp.csr_array(sp.kron(A, sp.identity(d, format="csr"), format="csr"))
 
 
-def point_objective(knots, degree: int, u_bar, q) -> QuadraticForm:
-    """J_L = 1/2 |q - Phi P|^2 (Eq. 3.37-3.38) at the data parameters ``u_bar`` (M + 1,); q (M + 1, d)."""
-    q = np.asarray(q, dtype=float)
+def _basis_rows(knots, degree: int, u_bar) -> tuple[np.ndarray, np.ndarray]:
+    """The p + 1 basis values B (N, p + 1) at each parameter and the index of the first (N,)."""
     Phi = design_matrix(knots, degree, u_bar)
-    H = _kron_identity(Phi.T @ Phi, q.shape[1])
-    return QuadraticForm(H, np.asarray(Phi.T @ q).reshape(-1), 0.5 * float(np.sum(q * q)))
+    width = degree + 1
+    if Phi.nnz == Phi.shape[0] * width:  # scipy stores p + 1 entries per row, first index first
+        return Phi.data.reshape(-1, width), Phi.indices.reshape(-1, width)[:, 0].copy()
+    dense = Phi.toarray()  # the general case (never seen): first non-zero and the p + 1 after it
+    first = np.minimum(np.argmax(dense != 0, axis=1), dense.shape[1] - width)
+    return np.take_along_axis(dense, first[:, None] + np.arange(width), axis=1), first
+
+
+def point_objective(knots, degree: int, u_bar, q, weights=None) -> QuadraticForm:
+    """J_L = 1/2 sum_k w_k |q_k - Phi_k P|^2 (Eq. 3.37-3.38, w = 1) at the data parameters
+    ``u_bar`` (M + 1,), non-decreasing; q (M + 1, d); ``weights`` w (M + 1,) or None.
+
+    Assembled directly in its banded block form, H = Phi^T W Phi (x) I_d: point k adds
+    w_k B_a B_b to block (i_k + a, i_k + b), and w_k B_a q_k to block i_k + a of g, where B are its
+    p + 1 non-zero basis values from index i_k (Eq. 3.6).
+    """
+    q = np.asarray(q, dtype=float)
+    N, d = q.shape
+    B, first = _basis_rows(knots, degree, u_bar)
+    width = degree + 1
+    n_basis = np.asarray(knots).size - degree - 1
+    w = np.ones(N) if weights is None else np.asarray(weights, dtype=float)
+    # Points are in parameter order, so the points of one knot span (one first index) are
+    # consecutive: sum their (p+1) x (p+1) x d x d outer products per span, then scatter.
+    starts = np.concatenate(([0], np.flatnonzero(np.diff(first)) + 1))
+    WB = w[:, None] * B
+    per_span = np.add.reduceat(WB[:, :, None] * B[:, None, :], starts, axis=0)       # (S, p+1, p+1)
+    blocks = per_span[:, :, :, None, None] * np.eye(d)[None, None, None]
+    base = first[starts]
+    r = base[:, None, None, None, None] + np.arange(width)[None, :, None, None, None]
+    c = base[:, None, None, None, None] + np.arange(width)[None, None, :, None, None]
+    ii = d * r + np.arange(d)[None, None, None, :, None]
+    jj = d * c + np.arange(d)[None, None, None, None, :]
+    shape = blocks.shape
+    H = sp.csr_array((blocks.reshape(-1), (np.broadcast_to(ii, shape).reshape(-1), np.broadcast_to(jj, shape).reshape(-1))),
+                     shape=(d * n_basis, d * n_basis))
+    g_rows = (first[:, None] + np.arange(width)[None, :]).reshape(-1)
+    contrib = WB[:, :, None] * q[:, None, :]                                         # (N, p + 1, d)
+    g = np.stack([np.bincount(g_rows, contrib[:, :, i].reshape(-1), n_basis) for i in range(d)], axis=1)
+    constant = 0.5 * float(np.sum(w[:, None] * q * q))
+    return QuadraticForm(H, g.reshape(-1), constant)
 
 
 def chord_directions(q: np.ndarray) -> np.ndarray:
@@ -77,12 +115,17 @@ def chord_directions(q: np.ndarray) -> np.ndarray:
     return np.divide(chords, length, out=np.zeros_like(chords), where=length > 0)
 
 
-def chord_objective(knots, degree: int, u_bar, q) -> QuadraticForm:
-    """J_Q = 1/2 sum_k |(I - D_k)(K_Nk P - du_k q_k)|^2 over the M chords (Eq. 3.60-3.61)."""
+def chord_objective(knots, degree: int, u_bar, q, weights=None) -> QuadraticForm:
+    """J_Q = 1/2 sum_k w_k |(I - D_k)(K_Nk P - du_k q_k)|^2 over the M chords (Eq. 3.60-3.61, w = 1);
+    ``weights`` w (M,) or None."""
     q = np.asarray(q, dtype=float)
     u_bar = np.asarray(u_bar, dtype=float)
     d = q.shape[1]
-    KN = sp.coo_array(basis_integral(knots, degree, u_bar[:-1], u_bar[1:]))  # Eq. 3.62, rows K_Nk
+    KN = basis_integral(knots, degree, u_bar[:-1], u_bar[1:])  # Eq. 3.62, rows K_Nk
+    root = None if weights is None else np.sqrt(np.asarray(weights, dtype=float))
+    if root is not None:  # w_k |r_k|^2 = |sqrt(w_k) r_k|^2: scale row k of K_N and of B_e
+        KN = sp.diags_array(root) @ KN
+    KN = sp.coo_array(KN)
     t = chord_directions(q)
     n_cols = KN.shape[1] * d
     # T[k, d i + a] = K_N[k, i] t_k[a]
@@ -96,12 +139,15 @@ def chord_objective(knots, degree: int, u_bar, q) -> QuadraticForm:
     du = np.diff(u_bar)
     qk = q[:-1]
     B = du[:, None] * (qk - np.sum(qk * t, axis=1, keepdims=True) * t)
+    if root is not None:
+        B = root[:, None] * B
     g = np.asarray(KNc.T @ B).reshape(-1)
     H = sp.csr_array(0.5 * (H + H.T))
     return QuadraticForm(H, g, 0.5 * float(np.sum(B * B)))
 
 
-def jerk_objective(knots, degree: int, d: int) -> QuadraticForm:
-    """J_K = 1/2 P^T K P, K = int N_uuu^T N_uuu du (Eq. 3.65-3.66), for d coordinates."""
-    K = gram_matrix(knots, degree, nu=3)
+def jerk_objective(knots, degree: int, d: int, span_weights=None) -> QuadraticForm:
+    """J_K = 1/2 P^T K P, K = int w(u) N_uuu^T N_uuu du (Eq. 3.65-3.66, w = 1), for d coordinates;
+    ``span_weights``: w per non-empty knot span, or None."""
+    K = gram_matrix(knots, degree, nu=3, span_weights=span_weights)
     return QuadraticForm(_kron_identity(K, d), np.zeros(K.shape[0] * d), 0.0)

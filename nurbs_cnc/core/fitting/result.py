@@ -13,10 +13,11 @@ __all__ = ["FitStatus", "IterationRecord", "SeamReport", "FitReport", "FitResult
 
 
 class FitStatus(enum.Enum):
-    CONVERGED = "converged"                     # every tolerance holds
+    CONVERGED = "converged"                     # every tolerance holds, at the points and between them
     MAX_CONTROL_POINTS = "max_control_points"   # the cap was reached first; the best fit is returned
     STALLED = "stalled"                         # no node could be inserted where a tolerance fails
     CANCELLED = "cancelled"                     # the progress callback asked to stop
+    OUT_OF_BOUNDS = "out_of_bounds"             # the best fit leaves the data's bounding box: never run it
 
 
 @dataclass(frozen=True)
@@ -25,7 +26,10 @@ class IterationRecord:
 
     Lengths in mm, angles in rad; the chord-error sum is Eq. 3.55 (mm times parameter units on [0, 1]),
     None on passes where no chord tolerance was checked.
-    ``inserted`` are the node parameters added after this pass (empty for the last one).
+    ``inserted`` are the node parameters added after this pass (empty for the last one); ``removed``
+    the knots this pass was fitted without (the removal phase); ``max_deviation`` the largest
+    distance between the curve and the polyline, either way, where it was measured (None before
+    the points held their tolerances).
     """
 
     iteration: int
@@ -36,6 +40,8 @@ class IterationRecord:
     max_orientation_error: float | None
     inserted: tuple[float, ...] = ()
     reason: str = ""
+    removed: tuple[float, ...] = ()
+    max_deviation: float | None = None
 
 
 @dataclass(frozen=True)
@@ -53,7 +59,13 @@ class SeamReport:
 
 @dataclass(frozen=True)
 class FitReport:
-    """Summary of a fit, as it goes into the toolpath document's ``fit_report`` section."""
+    """Summary of a fit, as it goes into the toolpath document's ``fit_report`` section.
+
+    ``max_deviation`` / ``max_polyline_deviation``: the largest distance of the curve from the CL
+    polyline between the points and of the polyline from the curve, mm; ``max_axis_deviation``
+    the tool axis' likewise, rad; ``max_allowance`` the largest chord allowance h_k the safety
+    rule granted (mm, :mod:`.polyline`); ``where`` the worst place of a fit that missed.
+    """
 
     status: str
     message: str
@@ -76,6 +88,12 @@ class FitReport:
     seam: SeamReport | None = None
     dropped_points: tuple[int, ...] = ()
     source: str = ""
+    max_deviation: float | None = None
+    max_polyline_deviation: float | None = None
+    max_axis_deviation: float | None = None
+    max_allowance: float | None = None
+    weighting: str = "scale_free"
+    where: dict | None = None
     extra: dict = field(default_factory=dict)
 
     def to_dict(self, history: bool = True) -> dict:
@@ -83,6 +101,7 @@ class FitReport:
         out["history"] = [asdict(h) for h in self.history] if history else []
         for h in out["history"]:
             h["inserted"] = list(h["inserted"])
+            h["removed"] = list(h["removed"])
         out["dropped_points"] = list(self.dropped_points)
         if self.seam is not None:
             out["seam"] = {"order": self.seam.order, "jumps": list(self.seam.jumps),
@@ -106,11 +125,17 @@ class FitResult:
         u_bar_k, the foot points of the data on C.
     point_errors : ndarray (M + 1,)
         e_k (Eq. 3.53), mm.
-    chord_errors : ndarray (M,)
-        Q_ek (Eq. 3.56).
+    chord_errors : ndarray (N - 1,)
+        Q_ek (Eq. 3.56) per span of the polyline (the chords, cut where long spans got samples).
     orientation_errors : ndarray (M + 1,) or None
         e_theta_k (Eq. 3.54), rad.
     report : FitReport
+    deviation : Deviation or None
+        The safety check's measurements between the points (:mod:`.deviation`).
+    polyline : Polyline or None
+        The polyline the fit ran on and was checked against (data rows and interior samples).
+    row_parameters : ndarray (N,) or None
+        The foot parameters of every polyline row.
     """
 
     status: FitStatus
@@ -121,6 +146,9 @@ class FitResult:
     chord_errors: np.ndarray
     orientation_errors: np.ndarray | None
     report: FitReport
+    deviation: object = None
+    polyline: object = None
+    row_parameters: np.ndarray | None = None
 
     @property
     def ok(self) -> bool:

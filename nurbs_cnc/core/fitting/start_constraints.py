@@ -1,5 +1,10 @@
 """End conditions of the fit: C^2 start (thesis Eq. 3.20-3.22), fixed end point, C^2 seam.
 
+Default (real use): only the end points are fixed, and a closed path's seam is made C^r by
+equality constraints between the two ends, C^(k)(u_0) = C^(k)(u_m) for k = 1..r (rows of L P = 0
+in Eq. 3.44), so no estimated derivative can pull the fit off the data. The thesis' conditions
+below stay available (``start_continuity`` 1 or 2).
+
 The thesis fixes the first three control points from the start point and the first and second
 derivatives there, and the last control point at the end point (Sec. 3.4, 3.4.4). With unit
 weights Eq. 3.20-3.21 read
@@ -23,7 +28,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+import scipy.sparse as sp
+
 from nurbs_cnc.core.errors import InputError
+from nurbs_cnc.core.geometry import design_matrix
 
 __all__ = ["EndConditions", "estimate_end_derivatives", "start_control_points", "end_control_points"]
 
@@ -105,18 +113,27 @@ class EndConditions:
     end_order : int
         ``start_order`` for a closed path; for an open one 0 (fixed end point) or higher (the end's
         derivatives too, estimated from the last points as the start's are).
+    periodic : int
+        A closed path's seam continuity imposed by equality of the derivatives 1..periodic at both
+        ends (no estimate; with start_order = end_order = 0).
     """
 
     start: np.ndarray
     end: np.ndarray
     start_order: int = 2
     end_order: int = 0
+    periodic: int = 0
 
     @classmethod
     def from_data(cls, u_bar, q, *, closed: bool, order: int = 2, window: int = 7,
-                  end_order: int = 0) -> "EndConditions":
-        """``end_order`` applies to an open path (a closed one takes ``order`` at its seam)."""
+                  end_order: int = 0, periodic: int = 0) -> "EndConditions":
+        """``end_order`` applies to an open path (a closed one takes ``order`` at its seam, or, with
+        order 0, ``periodic`` equality constraints)."""
         q = np.asarray(q, dtype=float)
+        if closed and order == 0 and periodic:
+            zero = np.zeros((2, q.shape[1]))
+            return cls(start=np.vstack([q[:1], zero]), end=np.vstack([q[-1:], zero]), start_order=0, end_order=0,
+                       periodic=int(periodic))
         d1, d2 = estimate_end_derivatives(u_bar, q, closed=closed, window=window)
         start = np.stack([q[0], d1, d2])
         if closed:
@@ -149,3 +166,14 @@ class EndConditions:
         index = np.concatenate([np.arange(self.start_order + 1),
                                 np.arange(n_control - self.end_order - 1, n_control)])
         return index, np.vstack([head, tail])
+
+    def equality_rows(self, knots: np.ndarray, degree: int, d: int) -> tuple[sp.csr_array, np.ndarray]:
+        """L (r, d (n + 1)) and xi (r,) of the periodic seam: C^(k)(u_0) - C^(k)(u_m) = 0, k = 1..periodic."""
+        U = np.asarray(knots, dtype=float)
+        n_cols = (U.size - degree - 1) * d
+        if not self.periodic:
+            return sp.csr_array((0, n_cols)), np.zeros(0)
+        eye = sp.identity(d, format="csr")
+        rows = [sp.kron(design_matrix(U, degree, [U[0]], nu=k) - design_matrix(U, degree, [U[-1]], nu=k), eye)
+                for k in range(1, self.periodic + 1)]
+        return sp.csr_array(sp.vstack(rows, format="csr")), np.zeros(d * self.periodic)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from nurbs_cnc.core.fitting.lower_spline import ObjectiveWeights, fit_spline
+from nurbs_cnc.core.fitting.lower_spline import ObjectiveScale, ObjectiveWeights, fit_spline
 from nurbs_cnc.core.fitting.start_constraints import EndConditions
 from nurbs_cnc.core.geometry import NurbsCurve
 
@@ -26,11 +26,11 @@ def upper_data(lower: NurbsCurve, u_bar: np.ndarray, orientation: np.ndarray, to
 
 def fit_upper_spline(lower: NurbsCurve, u_bar: np.ndarray, orientation: np.ndarray, tool_axis_length: float,
                      weights: ObjectiveWeights, *, closed: bool, start_order: int = 2,
-                     window: int = 7) -> NurbsCurve:
+                     window: int = 7, periodic: int = 0, scale: ObjectiveScale | None = None) -> NurbsCurve:
     """C^up(u) on the lower spline's knots, fitted to Eq. 3.47's data at the lower parameters."""
     q_up = upper_data(lower, u_bar, orientation, tool_axis_length)
-    ends = EndConditions.from_data(u_bar, q_up, closed=closed, order=start_order, window=window)
-    P = fit_spline(q_up, u_bar, lower.knots, lower.degree, weights, ends)
+    ends = EndConditions.from_data(u_bar, q_up, closed=closed, order=start_order, window=window, periodic=periodic)
+    P = fit_spline(q_up, u_bar, lower.knots, lower.degree, weights, ends, scale=scale)
     return NurbsCurve(P, lower.knots, lower.degree)
 
 

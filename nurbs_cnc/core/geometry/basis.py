@@ -280,11 +280,12 @@ def basis_integral(knots, degree: int, a, b, nu: int = 0) -> sp.csr_array:
     return sp.csr_array(S @ Phi)
 
 
-def gram_matrix(knots, degree: int, nu: int = 3) -> sp.csr_array:
-    """``K = int_{u_0}^{u_m} N^(nu)(u)^T N^(nu)(u) du`` (Eq. 3.65 with nu = 3: the jerk objective).
+def gram_matrix(knots, degree: int, nu: int = 3, span_weights=None) -> sp.csr_array:
+    """``K = int_{u_0}^{u_m} w(u) N^(nu)(u)^T N^(nu)(u) du`` (Eq. 3.65 with nu = 3, w = 1: the jerk objective).
 
     Exact: on every non-empty knot span the integrand is a polynomial of degree 2(p - nu),
     integrated with p - nu + 1 Gauss-Legendre points. Symmetric, banded (bandwidth p).
+    ``span_weights`` (one per non-empty knot span, >= 0; default 1) is the constant w on each span.
 
     Returns
     -------
@@ -301,6 +302,8 @@ def gram_matrix(knots, degree: int, nu: int = 3) -> sp.csr_array:
     xi, wi = _gauss_legendre(p - nu + 1)
     h = np.diff(breaks)
     nodes = (breaks[:-1, None] + h[:, None] * xi).reshape(-1)
+    if span_weights is not None:
+        h = h * np.asarray(span_weights, dtype=float).reshape(-1)
     weights = (h[:, None] * wi).reshape(-1)
     B = _raw_design_matrix(U, p, nodes, nu)
     K = B.T @ (sp.diags_array(weights) @ B)

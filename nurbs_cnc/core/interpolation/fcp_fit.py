@@ -34,8 +34,8 @@ import scipy.linalg
 from nurbs_cnc.core.errors import ConvergenceError, InputError
 from nurbs_cnc.core.interpolation.fcp import N_COEFFICIENTS, ORDER, FeedCorrectionPolynomial
 
-__all__ = ["MIN_SEGMENT_POINTS", "boundary_slopes", "constraint_matrix",
-           "fit_feed_correction", "fit_segment", "is_monotone"]
+__all__ = ["LOOSEST_EPS_MSE", "MIN_SEGMENT_POINTS", "boundary_slopes", "constraint_matrix",
+           "fit_feed_correction", "fit_segment", "is_monotone", "tightest_feed_correction"]
 
 # A run is halved only while both halves keep at least as many table points as the polynomial
 # has coefficients; below that the thesis' diagnosis applies (eps_S too loose or eps_MSE too tight).
@@ -230,3 +230,50 @@ def fit_feed_correction(curve, arc_table, eps_mse: float = 1e-12) -> FeedCorrect
             f"Loosen eps_MSE or regenerate the arc-length table with a tighter eps_S.", best=fcp)
     return fcp
 
+
+# The loosest eps_MSE tightest_feed_correction tries ([u]^2): an RMS parameter error of 1e-3 in u
+# is a feed error of the order of per cent, past what a feed correction is for.
+LOOSEST_EPS_MSE = 1e-6
+
+
+def _steps_from(value: float):
+    """1, 2, 5 x 10^k from the first one above ``value`` upwards."""
+    decade = 10.0 ** np.floor(np.log10(value))
+    while True:
+        for m in (1.0, 2.0, 5.0):
+            if m * decade > value * (1.0 + 1e-9):
+                yield m * decade
+        decade *= 10.0
+
+
+def tightest_feed_correction(curve, arc_table, eps_mse: float = 1e-12, *,
+                             loosest: float = LOOSEST_EPS_MSE) -> FeedCorrectionPolynomial:
+    """:func:`fit_feed_correction` at ``eps_mse`` or, where the (u, s) table cannot support it,
+    at the tightest eps_MSE of the 1-2-5 steps above it that it does (up to ``loosest``).
+
+    The returned polynomial's ``eps_mse`` is the one it meets; compare it with the request to tell.
+    A fit fails on a too tight eps because a run cannot be halved below MIN_SEGMENT_POINTS table
+    points (Sec. 4.2.2), so the search starts at the largest MSE such a run reached.
+
+    Raises
+    ------
+    ConvergenceError
+        no eps_MSE up to ``loosest`` works (a segment that is not monotone, Eq. 4.18): a finer
+        arc-length table (a smaller eps_S) is needed.
+    """
+    try:
+        return fit_feed_correction(curve, arc_table, eps_mse)
+    except ConvergenceError as error:
+        failed = error.best
+    mse = np.asarray(failed.mse if failed is not None and failed.mse is not None else [eps_mse], dtype=float)
+    start = max(float(mse.max()), float(eps_mse))
+    for eps in _steps_from(start):
+        if eps > loosest:
+            break
+        try:
+            return fit_feed_correction(curve, arc_table, eps)
+        except ConvergenceError as error:
+            failed = error.best
+    raise ConvergenceError(f"no eps_MSE from {eps_mse:g} up to {loosest:g} gives a monotone feed correction polynomial "
+                           f"for this (u, s) table (Sec. 4.2.2, Eq. 4.18): the table is too coarse; regenerate it "
+                           f"with a smaller eps_S", best=failed)
