@@ -27,17 +27,9 @@ normalized to 44 intervals. Spacing: 1.2 mm at the turns to 10.9 mm on the edges
 polyline is 601.79 mm. The first half shifted to the origin and scaled to 370 mm wide is the
 45-point, 370 x 183 mm path of the thesis' fit study (``fan_half``).
 
-Fit: quintic, e_max = 0.02 mm (no chord tolerance), gamma = 1, beta = 1e3, alpha = 1e-13, the
-thesis' C2 start, and at the end, besides the end point, the start's first-order condition: C'(u_m) =
-S_c t (the rib's direction at the chord-length speed S_c = the polyline length). Without it the free
-last span's parameter speed sinks to 0.2 S_c over the 49 passes of parameter correction, and every
-interpolator's error gathers there. -> 55 control points, 601.952 mm, curvature peaks 0.31-0.33
-1/mm. The thesis' alpha = 1e-8 cannot hold turns of this size: with u in [0, 1] on a 600 mm path,
-C_uuu = L^3 C_sss and the jerk objective of a turn of radius rho and angle theta is ~L^5 theta /
-rho^3, so alpha = 1e-8 weighs a 3 mm turn at ~5e4 against point errors of 4e-4 mm^2. With all 89
-control points the fit then rounds the turns to 0.15 1/mm and misses the data by 2.0 mm; 1e-12
-still misses by 0.025 mm (the jerk weight, not the knots, sets the error); 1e-13 is the largest
-decade that holds 0.02 mm (0.014 mm at 89 control points). See test/core/fitting/test_examples.py.
+The default options fit it as any CL file (``fan_fit``); the thesis-like quintic of 55 control
+points the interpolation, feed and X-Y loop studies use is the committed ``fan_toolpath`` (see
+fan_toolpath.py for its settings and why the thesis' printed alpha cannot hold these turns).
 """
 from __future__ import annotations
 
@@ -59,7 +51,6 @@ STEP_WIDTH = 2.0                   # Gaussian width smoothing the arc and corner
 SAGITTA, SPACING_MAX = 0.07, 12.0   # point density, mm
 POINTS_PER_HALF = 45
 CENTRE = np.array([150.0, 150.0])  # the middle of the X-Y table's 300 mm strokes
-FIT = dict(degree=5, gamma=1.0, beta=1.0e3, alpha=1.0e-13, tol_position=0.02, tol_chord=None)
 HALF_WIDTH = 370.0                 # mm, the fit study's size (Sec. 3.4.4)
 _DS = 0.005                        # integration step along s, mm
 
@@ -150,18 +141,6 @@ def end_condition():
     chords = np.diff(q, axis=0)
     t = chords[-1] / np.linalg.norm(chords[-1])
     return DerivativeConstraint(index=-1, order=1, value=tuple(np.linalg.norm(chords, axis=1).sum() * t))
-
-
-def fit_options():
-    from nurbs_cnc.core.fitting import FitOptions
-
-    return FitOptions(**FIT, constraints=(end_condition(),))
-
-
-def fit(progress=None):
-    from nurbs_cnc.core.fitting import fit_toolpath
-
-    return fit_toolpath(cl_data(), fit_options(), progress=progress)
 
 
 def build() -> str:

@@ -8,9 +8,9 @@ twice as densely where the path runs vertically (left and right sides) as where 
 horizontally. The tool leans 15 degrees outwards from +z in the direction of the outward normal,
 so the tool axis turns once around z along the path.
 
-Fit: the thesis' tolerances (0.02 mm, chord-error sum 0.005, 1 mrad), cubic, gamma = 1,
-beta = 1e3, alpha = 1e-10 (with alpha = 1e-8 the jerk term of a 350 mm closed path biases the
-corners by more than e_max; see fan.py for the scaling).
+With the thesis' method (``FitOptions.thesis()``) it needs alpha = 1e-10: with alpha = 1e-8 the
+jerk term of Eq. 3.66 as printed biases the corners of a 350 mm closed path by more than e_max (it
+grows with the length^5). The default, scale-free weights need no such choice (``rounded_square_fit``).
 """
 from __future__ import annotations
 
@@ -24,7 +24,6 @@ EXPONENT = 4.0
 POINTS = 613
 TILT = np.radians(15.0)
 DENSITY_SIDES = 2.0
-FIT = dict(degree=3, gamma=1.0, beta=1.0e3, alpha=1.0e-10, tol_position=0.02, tol_chord=0.005, tol_orientation=0.001)
 
 
 def _curve(t: np.ndarray) -> np.ndarray:
@@ -54,18 +53,6 @@ def cl_data(points: int = POINTS):
     axes[-1] = axes[0]
     q = np.column_stack([xy, np.zeros(points)])
     return CLData(positions=q, tool_axes=axes, source_id=NAME)
-
-
-def fit_options():
-    from nurbs_cnc.core.fitting import FitOptions
-
-    return FitOptions(**FIT)
-
-
-def fit(progress=None):
-    from nurbs_cnc.core.fitting import fit_toolpath
-
-    return fit_toolpath(cl_data(), fit_options(), progress=progress)
 
 
 def build() -> str:

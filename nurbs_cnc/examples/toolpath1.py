@@ -4,8 +4,9 @@ The printed Eq. 3.69 makes z = r + 30, so the strip at constant v is a straight 
 constant normal; seed_cases.yaml substitutes ``z = 60u^3 - 90u^2 + 50`` (r as printed). The CC
 points are the strip v = -0.98 pi at 300 values of u spaced evenly in [0, 1.5] ("natural spacing
 in u"); the tool axis is the unit surface normal dS/du x dS/dv (Eq. 3.70), pointing up (+z).
-Fit settings are the thesis': gamma = 1, alpha = 1e-8, beta = 1e3, e_max = 0.02 mm, chord-error
-sum 0.005, orientation 1 mrad, cubic.
+The thesis' fit of it (gamma = 1, alpha = 1e-8, beta = 1e3, e_max = 0.02 mm, chord-error sum
+0.005, orientation 1 mrad, cubic: ``FitOptions.thesis()``) is the committed ``toolpath1_toolpath``;
+``toolpath1_fit`` is the default fit.
 """
 from __future__ import annotations
 
@@ -18,7 +19,6 @@ DESCRIPTION = ("Toolpath 1 CL data (Sec. 3.4.4): ruled-surface strip v = -0.98 p
 POINTS = 300
 U_RANGE = (0.0, 1.5)
 STRIP_V = -0.98 * np.pi
-FIT = dict(degree=3, gamma=1.0, alpha=1.0e-8, beta=1.0e3, tol_position=0.02, tol_chord=0.005, tol_orientation=0.001)
 
 
 def surface_point(u, v):
@@ -47,19 +47,6 @@ def cl_data(points: int = POINTS):
 
     u = np.linspace(*U_RANGE, points)
     return CLData(positions=surface_point(u, STRIP_V), tool_axes=surface_normal(u, STRIP_V), source_id=NAME)
-
-
-def fit_options():
-    from nurbs_cnc.core.fitting import FitOptions
-
-    return FitOptions(**FIT)
-
-
-def fit(progress=None):
-    """A fresh fit of the CL data with the thesis settings (FitResult)."""
-    from nurbs_cnc.core.fitting import fit_toolpath
-
-    return fit_toolpath(cl_data(), fit_options(), progress=progress)
 
 
 def build() -> str:

@@ -44,7 +44,7 @@ from nurbs_cnc.core.geometry.basis import distinct_knots
 from nurbs_cnc.core.geometry.double_spline import DoubleSpline
 from nurbs_cnc.core.geometry.nurbs import NurbsCurve
 from nurbs_cnc.core.interpolation.fcp import FeedCorrectionPolynomial
-from nurbs_cnc.core.interpolation.fcp_fit import fit_feed_correction
+from nurbs_cnc.core.interpolation.fcp_fit import fit_feed_correction, tightest_feed_correction
 from nurbs_cnc.io.json_files import first_nonfinite, load_json, read_document, write_text_atomic
 
 __all__ = ["DEFAULT_ARC_EPS", "FORMAT", "VERSION", "UNITS", "ToolpathDocument", "attach_feed_correction", "from_fit"]
@@ -325,13 +325,17 @@ def from_fit(result: FitResult, *, arc_eps: float = DEFAULT_ARC_EPS, fcp_eps: fl
 
 
 def attach_feed_correction(document: ToolpathDocument, eps_mse: float = 1e-12, *,
-                           arc_length_eps: float | None = None, keep_existing: bool = False) -> ToolpathDocument:
+                           arc_length_eps: float | None = None, keep_existing: bool = False,
+                           loosen: bool = False) -> ToolpathDocument:
     """A copy of ``document`` with its ``feed_correction`` section fitted to its (u, s) table
     (:func:`~nurbs_cnc.core.interpolation.fit_feed_correction`, Eq. 4.9-4.18).
 
     The arc-length table must be present unless ``arc_length_eps`` is given, in which case a
     missing table is computed at that eps_S first (the thesis uses eps_S = eps_MSE = 1e-12).
     ``keep_existing``: leave a document that already has a feed_correction section as it is.
+    ``loosen``: where the table cannot support ``eps_mse`` the FCP takes the tightest eps it does
+    (:func:`~nurbs_cnc.core.interpolation.fcp_fit.tightest_feed_correction`; its ``eps_mse`` says
+    which) instead of raising, so a converged fit is not thrown away for it.
     """
     if not isinstance(document, ToolpathDocument):
         raise InputError(f"attach_feed_correction needs a ToolpathDocument, got {type(document).__name__}")
@@ -342,5 +346,6 @@ def attach_feed_correction(document: ToolpathDocument, eps_mse: float = 1e-12, *
     if document.arc_length is None:
         raise InputError("the toolpath document has no arc_length table (u_i, s_i) to fit the feed correction "
                          "polynomial to; add it first (ToolpathDocument.with_arc_length(eps))")
-    fcp = fit_feed_correction(document.spline().tool_tip, document.arc_length, eps_mse)
+    fit = tightest_feed_correction if loosen else fit_feed_correction
+    fcp = fit(document.spline().tool_tip, document.arc_length, eps_mse)
     return dataclasses.replace(document, feed_correction=fcp.to_dict())

@@ -45,12 +45,15 @@ def feed_correction_of(toolpath: ToolpathDocument) -> FeedCorrectionPolynomial:
 
 
 def prepare_toolpath(toolpath: ToolpathDocument, eps_mse: float = 1e-12,
-                     arc_length_eps: float | None = None) -> ToolpathDocument:
+                     arc_length_eps: float | None = None, *, loosen: bool = False) -> ToolpathDocument:
     """The run's policy over :func:`~nurbs_cnc.io.toolpath_document.attach_feed_correction`: a
     missing arc-length table is computed (at ``arc_length_eps``, default min(eps_MSE, 1e-8)) and
     an FCP already in the document is kept, so the graph and the offline chain start from the
-    same document."""
-    return attach_feed_correction(toolpath, eps_mse, keep_existing=True,
+    same document.
+
+    ``loosen``: where the table cannot support ``eps_mse`` the FCP takes the tightest eps it does
+    (its ``eps_mse`` says which) instead of raising: a converged fit is not thrown away for it."""
+    return attach_feed_correction(toolpath, eps_mse, keep_existing=True, loosen=loosen,
                                   arc_length_eps=arc_length_eps if arc_length_eps is not None else min(eps_mse, 1e-8))
 
 

@@ -23,7 +23,7 @@ def test_fit_writes_a_document_info_reads(tmp_path, toolpath1_csv, capsys):
     assert main(["fit", str(toolpath1_csv), "-o", str(out), "--json"]) == 0
     captured = capsys.readouterr()
     report = json.loads(captured.out)
-    assert report["status"] == "converged" and report["initial_control_points"] == 16
+    assert report["status"] == "converged" and report["weighting"] == "scale_free"
     assert "wrote" in captured.err and "converged" in captured.err
     doc = ToolpathDocument.from_file(out)
     assert doc.fit_report["control_points"] == doc.spline().tool_tip.n_control_points
@@ -37,7 +37,13 @@ def test_fit_writes_a_document_info_reads(tmp_path, toolpath1_csv, capsys):
 def test_progress_lines(tmp_path, toolpath1_csv, capsys):
     assert main(["fit", str(toolpath1_csv), "-o", str(tmp_path / "a.json"), "--progress"]) == 0
     err = capsys.readouterr().err
-    assert "pass 0: 16 control points" in err and "-> +1 node(s)" in err
+    assert "pass 0: 4 control points" in err and "node(s) (point error)" in err and "(knot redistribution)" in err
+    # --thesis: the thesis' method, its 5 % start and one node per pass (Sec. 3.4.1, 3.4.4).
+    assert main(["fit", str(toolpath1_csv), "-o", str(tmp_path / "t.json"), "--progress", "--thesis", "--json"]) == 0
+    captured = capsys.readouterr()
+    assert "pass 0: 16 control points" in captured.err and "-> +1 node(s)" in captured.err
+    report = json.loads(captured.out)
+    assert (report["initial_control_points"], report["control_points"], report["weighting"]) == (16, 17, "thesis")
 
 
 def test_apt_and_gcode_inputs(tmp_path):

@@ -6,9 +6,12 @@ version-1 toolpath document is written. A G-code or APT/CLDATA program is read b
 feed-mode changes split it; lines and arcs stay exact; runs of short CAM blocks are fitted with
 the same options and checked against the programmed path between points. A program that is a
 single fitted path is written as a version-1 document, any other as a version-2 program
-document. Files are written atomically: bad input leaves no file. A tolerance given as ``none``
-is not checked. The fit flags are the fitter's settings (FitOptions' fields, the fitter node's
-parameters of the same names).
+document. Files are written atomically: bad input leaves no file. The fit flags are the fitter's
+settings (FitOptions' fields, the fitter node's parameters of the same names); unset ones take
+FitOptions' defaults (``--thesis``: the thesis' own method and settings, FitOptions.thesis()); a
+tolerance given as ``none`` is not checked. The feed correction polynomial of a CL file's fit is
+attached after the fit: where the (u, s) table cannot support ``--eps-mse`` it takes the tightest
+eps it does and says so.
 """
 from __future__ import annotations
 
@@ -30,7 +33,8 @@ def register(subparsers) -> None:
         "fit", help=HELP,
         description="Fit a double-spline NURBS toolpath to CL data (thesis Ch. 3), or read, segment and fit a "
                     "whole NC program, and write the toolpath / program document. The fit flags are the fitter "
-                    "node's parameters of the same names.")
+                    "node's parameters of the same names; unset ones take the defaults of "
+                    "nurbs_cnc.core.fitting.FitOptions.")
     parser.add_argument("cl_file", metavar="PROGRAM", help="CSV CL points (x y z [i j k]), APT/CLDATA (.apt, .cls, "
                         "NX CLSF), G-code (.nc, .ngc, .tap; G0-G3, A C or I J K tool axes); the format is read from "
                         "the content")
@@ -55,15 +59,20 @@ def register(subparsers) -> None:
                          help="corner blending: 'program' (as its G64 P asks; G61 / G9 and programs without a "
                               "blending word stop at every corner), 'off' (exact stop everywhere) or a tolerance "
                               "in mm for every corner (default: program)")
-    add_settings(parser.add_argument_group("fit (thesis Sec. 3.4)"), settings_of(FitOptions) + (CONSTRAINTS,),
-                 command="fit")
+    fit = parser.add_argument_group("fit (thesis Sec. 3.4)")
+    fit.add_argument("--thesis", action="store_true",
+                     help="the thesis' method and settings (FitOptions.thesis(): Eq. 3.66 as printed, beta 1e3, "
+                          "alpha 1e-8, chord-error sum 0.005, C2 start, 5 %% rule, one node per pass, no knot "
+                          "removal); the flags below override single settings")
+    add_settings(fit, settings_of(FitOptions) + (CONSTRAINTS,), command="fit")
     out = parser.add_argument_group("output")
     out.add_argument("--arc-eps", type=float, default=1e-12,
                      help="tolerance of the arc-length table (Eq. 3.59) (default: 1e-12)")
     add_settings(out, [run_setting("eps_mse")], command="fit",
                  none_word={"eps_mse": "the document carries no feed correction"})
     out.add_argument("--keep-best", action="store_true",
-                     help="write the best fit even when the tolerances were not met (exit code 1)")
+                     help="write the best fit even when the tolerances were not met (exit code 1); it is marked "
+                          "in its fit report, and simulate and run refuse it")
     out.add_argument("--json", action="store_true", help="print the fit report as JSON on stdout")
     verbosity = out.add_mutually_exclusive_group()
     verbosity.add_argument("--progress", action="store_true", help="print every pass of the loop on stderr")
@@ -84,9 +93,10 @@ def _with_line(error, cl) -> str:
 
 def _summary(report) -> str:
     parts = [f"{report.status}: {report.control_points} control points (from {report.initial_control_points}, "
-             f"{report.iterations} node insertions)",
-             f"max / mean point error {report.max_error:.6g} / {report.mean_error:.6g} mm",
-             f"chord-error sum {report.chord_error_sum:.6g}"]
+             f"{report.iterations} passes)",
+             f"max / mean point error {report.max_error:.6g} / {report.mean_error:.6g} mm"]
+    if report.max_deviation is not None:
+        parts.append(f"between points {max(report.max_deviation, report.max_polyline_deviation):.6g} mm")
     if report.max_orientation_error is not None:
         parts.append(f"max orientation error {report.max_orientation_error * 1e3:.6g} mrad")
     parts.append(f"length {report.length:.6f} mm, {report.elapsed_s:.3g} s")
@@ -101,8 +111,11 @@ def _fit_options(args):
     from nurbs_cnc.io.constraint_spec import parse_constraints
 
     try:
-        return FitOptions(**given(args, settings_of(FitOptions)),
-                          constraints=parse_constraints(getattr(args, "constraints", None)))
+        given_options = given(args, settings_of(FitOptions))
+        constraints = parse_constraints(getattr(args, "constraints", None))
+        if getattr(args, "thesis", False):
+            return FitOptions.thesis(**given_options, constraints=constraints)
+        return FitOptions(**given_options, constraints=constraints)
     except InputError as error:
         raise InputError(f"option: {error}") from None
 
@@ -202,6 +215,27 @@ def _fit_program(args, fit, fmt) -> int:
     return 0
 
 
+def _feed_correction(document, eps: float, args):
+    """The document with its FCP at ``eps`` (--eps-mse) or the tightest eps the table supports
+    (and a note)."""
+    from nurbs_cnc.cli.options import spelled
+    from nurbs_cnc.core.errors import ConvergenceError, InputError
+    from nurbs_cnc.io.toolpath_document import attach_feed_correction
+    from nurbs_cnc.pipeline.config import run_setting
+
+    try:
+        attached = attach_feed_correction(document, eps, loosen=True)
+    except (ConvergenceError, InputError) as error:
+        return document, (f"no feed correction polynomial written ({error}); simulate and run fit one at "
+                          f"their eps_mse, or refit with a smaller --arc-eps")
+    used = attached.feed_correction["eps_mse"]
+    if used != eps:
+        return attached, (f"feed correction: {spelled(args, run_setting('eps_mse'))} {eps:g} is too tight for this "
+                          f"curve's (u, s) table (Sec. 4.2.2); it was fitted at {used:g}, the tightest the table "
+                          f"supports (a smaller --arc-eps makes a finer table for a tighter eps)")
+    return attached, ""
+
+
 def _fit_cl(args, options) -> int:
     import json
 
@@ -218,10 +252,10 @@ def _fit_cl(args, options) -> int:
             ori = ("" if record.max_orientation_error is None
                    else f", orientation {record.max_orientation_error:.4g} rad")
             chord = "" if record.chord_error_sum is None else f", chord sum {record.chord_error_sum:.4g}"
+            change = (f" -> +{len(record.inserted)} node(s) ({record.reason})" if record.inserted else
+                      f" ({record.reason})" if record.reason and not record.inserted and record.iteration else "")
             print(f"pass {record.iteration}: {record.control_points} control points, max error "
-                  f"{record.max_error:.4g} mm{chord}{ori}"
-                  + (f" -> +{len(record.inserted)} node(s) ({record.reason})" if record.inserted else ""),
-                  file=sys.stderr, flush=True)
+                  f"{record.max_error:.4g} mm{chord}{ori}{change}", file=sys.stderr, flush=True)
 
     try:
         result = fit_toolpath(cl, options, progress=progress)
@@ -230,10 +264,19 @@ def _fit_cl(args, options) -> int:
     if args.json:
         sys.stdout.write(json.dumps(result.report.to_dict(), indent=2, allow_nan=False) + "\n")
     if not result.ok and not args.keep_best:
-        raise ConvergenceError(f"{args.cl_file}: {result.report.message}; no toolpath written "
-                               f"(--keep-best writes the best fit)", best=result)
-    document = toolpath_document.from_fit(result, arc_eps=args.arc_eps, fcp_eps=_fcp_eps(args))
+        raise ConvergenceError(f"{_with_line(result.report.message, cl)}; no toolpath written "
+                               f"(--keep-best writes the best fit for inspection)", best=result)
+    document = toolpath_document.from_fit(result, arc_eps=args.arc_eps)
+    note = ""
+    eps = _fcp_eps(args)
+    if eps is not None and result.ok:
+        document, note = _feed_correction(document, eps, args)
     document.to_file(args.output)
     if not args.quiet:
+        if note:
+            print(f"nurbs-cnc fit: note: {note}", file=sys.stderr)
         print(f"{_summary(result.report)}; wrote {args.output}", file=sys.stderr)
+        if not result.ok:
+            print(f"nurbs-cnc fit: the fit is not runnable ({result.report.status}): simulate and run refuse it",
+                  file=sys.stderr)
     return 0 if result.ok else 1

@@ -80,7 +80,7 @@ def _segment_distance(x, a, b):
 
 def _sample_counts(poly: Polyline, tol: float) -> np.ndarray:
     c = np.linalg.norm(np.diff(poly.points, axis=0), axis=1)
-    k = np.maximum(poly.curvature[:-1], poly.curvature[1:])
+    k = poly.curvature
     with np.errstate(divide="ignore"):
         step = np.where(k > 0, np.sqrt(8.0 * SAMPLE_SAGITTA * tol / np.maximum(k, 1e-300)), np.inf)
     low = np.where(c > tol, 3, 1)

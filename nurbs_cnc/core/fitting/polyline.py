@@ -28,7 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["CORNER_ANGLE", "AXIS_JUMP", "LONG_SPAN", "Polyline", "cl_polyline", "vector_angles", "slerp", "turning"]
+__all__ = ["CORNER_ANGLE", "AXIS_JUMP", "LONG_SPAN", "Polyline", "axis_allowance", "cl_polyline", "position_allowance",
+           "slerp", "turning", "vector_angles"]
 
 CORNER_ANGLE = np.radians(45.0)   # a turn at one point above this is a corner: no allowance beside it
 AXIS_JUMP = np.radians(10.0)      # a tool-axis step above this is a reorientation: no allowance
@@ -79,8 +80,8 @@ class Polyline:
         Rows that turn by more than CORNER_ANGLE (into ``points``).
     turn : ndarray (N,)
         Turning angle at each row, rad (0 at the ends of an open path).
-    curvature : ndarray (N,)
-        Curvature of the circle through each row and its neighbours, 1/mm.
+    curvature : ndarray (N - 1,)
+        Per span: the larger curvature of the circles through the data points at its ends, 1/mm.
     closed : bool
     """
 
@@ -145,21 +146,24 @@ def _sagitta(q: np.ndarray, kappa: np.ndarray) -> np.ndarray:
     return c * c * np.maximum(kappa[:-1], kappa[1:]) / 8.0
 
 
-def _position_allowance(q: np.ndarray, turn: np.ndarray, kappa: np.ndarray, cap: float) -> np.ndarray:
+def _capped(sagitta: np.ndarray, blocked: np.ndarray) -> np.ndarray:
+    return np.where(blocked, 0.0, np.minimum(sagitta, ALLOWANCE_CAP * float(np.median(sagitta))))
+
+
+def position_allowance(q: np.ndarray, closed: bool) -> np.ndarray:
+    """h_k of every span of the CL points q (M + 1, d), mm: the safety rule's chord allowance."""
+    turn, kappa = turning(q, closed)
     corner = turn > CORNER_ANGLE
-    return np.where(corner[:-1] | corner[1:], 0.0, np.minimum(_sagitta(q, kappa), cap))
+    return _capped(_sagitta(q, kappa), corner[:-1] | corner[1:])
 
 
-def _axis_sagitta(O: np.ndarray, closed: bool) -> tuple[np.ndarray, np.ndarray]:
+def axis_allowance(O: np.ndarray, closed: bool) -> np.ndarray:
+    """The tool axis' allowance of every span, rad, from unit axes O (M + 1, 3): the angle by which
+    a small circle through the neighbouring axes leaves the great-circle step."""
     step = vector_angles(O[:-1], O[1:])
     _, k3 = turning(O, closed)  # the circle through three unit vectors; a great circle has k3 = 1
     geodesic = np.sqrt(np.maximum(k3 * k3 - 1.0, 0.0))
-    return step * step * np.maximum(geodesic[:-1], geodesic[1:]) / 8.0, step
-
-
-def _axis_allowance(O: np.ndarray, closed: bool, cap: float) -> np.ndarray:
-    sagitta, step = _axis_sagitta(O, closed)
-    return np.where(step > AXIS_JUMP, 0.0, np.minimum(sagitta, cap))
+    return _capped(step * step * np.maximum(geodesic[:-1], geodesic[1:]) / 8.0, step > AXIS_JUMP)
 
 
 def _pieces(q: np.ndarray, closed: bool, tol: float) -> np.ndarray:
@@ -182,9 +186,11 @@ def cl_polyline(q: np.ndarray, axes: np.ndarray | None, *, closed: bool, tol: fl
     """The :class:`Polyline` of validated CL points q (M + 1, d) and unit axes (M + 1, 3) or None;
     ``tol`` is tol_position (what 'straight' is measured against)."""
     q = np.asarray(q, dtype=float)
-    # The caps come from the data's own spans (the samples below are straight: sagitta 0).
-    cap = ALLOWANCE_CAP * float(np.median(_sagitta(q, turning(q, closed)[1])))
-    axis_cap = None if axes is None else ALLOWANCE_CAP * float(np.median(_axis_sagitta(axes, closed)[0]))
+    # The rule is stated on the data's own spans; a span's samples inherit its allowance (they only
+    # add points the curve must pass, so the check is as strict or stricter).
+    turn0, kappa0 = turning(q, closed)
+    allowance0 = position_allowance(q, closed)
+    axis0 = None if axes is None else axis_allowance(axes, closed)
     counts = _pieces(q, closed, tol) if resample_long_spans else np.ones(q.shape[0] - 1, dtype=int)
     # Row j of span k at fraction f: q_k + f (q_k+1 - q_k), f = i / counts_k.
     span = np.repeat(np.arange(counts.size), counts)
@@ -196,7 +202,9 @@ def cl_polyline(q: np.ndarray, axes: np.ndarray | None, *, closed: bool, tol: fl
     O = None
     if axes is not None:
         O = np.vstack([slerp(axes[span], axes[span + 1], frac), axes[-1:]])
-    turn, kappa = turning(points, closed)
-    return Polyline(points=points, axes=O, origin=origin, allowance=_position_allowance(points, turn, kappa, cap),
-                    axis_allowance=None if O is None else _axis_allowance(O, closed, axis_cap),
-                    corners=np.flatnonzero(turn > CORNER_ANGLE), turn=turn, curvature=kappa, closed=closed)
+    turn = np.zeros(points.shape[0])
+    rows = np.flatnonzero(origin >= 0)
+    turn[rows] = turn0
+    return Polyline(points=points, axes=O, origin=origin, allowance=allowance0[span],
+                    axis_allowance=None if axis0 is None else axis0[span], corners=rows[turn0 > CORNER_ANGLE],
+                    turn=turn, curvature=np.maximum(kappa0[:-1], kappa0[1:])[span], closed=closed)

@@ -393,7 +393,7 @@ def _solve(ctx: _Context, knots, u, progress):
     if not ctx.problem.scale_free:
         return _refine(ctx, knots, u, progress, correct=True)
     status, message, best, current, iteration = _refine(ctx, knots, u, progress, correct=False)
-    if status is FitStatus.CONVERGED and ctx.problem.remove_knots:
+    if status is FitStatus.CONVERGED and ctx.problem.remove_knots and ctx.problem.tol_position is not None:
         current, iteration = _redistribute(ctx, current, iteration, progress)
         corrected = _correct(ctx, current)
         if corrected is not None:
@@ -476,7 +476,10 @@ def run_tolerance_loop(problem: FitProblem, progress: Callable[[IterationRecord]
         text, where = diagnose(problem, final, {FitStatus.MAX_CONTROL_POINTS: "cap"}.get(status, status.value))
         message = f"{message}; {text}; best fit: {_summary(problem, final)}" if text else \
             f"{message}; best fit: {_summary(problem, final)}"
-        if final.deviation is not None and final.deviation.out_of_bounds > 0:
+        # A best fit that leaves the data's box by more than its own point errors explain is an
+        # excursion (a loop, a control point far off the part), not an approximation to look at.
+        if (status is not FitStatus.CANCELLED and final.deviation is not None
+                and final.deviation.out_of_bounds > float(final.e.max())):
             status = FitStatus.OUT_OF_BOUNDS
             message = (f"the best fit leaves the data's bounding box by {final.deviation.out_of_bounds:.6g} mm "
                        f"(more than the tolerance): it is not a toolpath to run; {message}")
@@ -515,7 +518,7 @@ def _refine(ctx: _Context, knots, u, progress, iteration: int = 0, correct: bool
     problem = ctx.problem
     p = problem.degree
     best: _Pass | None = None
-    need_data = problem.weights.alpha == 0
+    need_data = problem.weights.alpha == 0 or not problem.scale_free  # the thesis: data in every span
     while True:
         current = _evaluate(ctx, knots, u, correct)
         if best is None or current.violation <= best.violation:

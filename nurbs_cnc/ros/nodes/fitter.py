@@ -13,9 +13,10 @@ Parameters: program (string), eps_mse (FCP tolerance, Eq. 4.17), path_samples (i
 machine (kinematics for G-code A/C words; start-up only), and every fit setting (FitOptions:
 degree, tol_position, tol_chord, tol_orientation, ..., 0 = unchecked / automatic for the
 optional ones; the README's table) with constraints (';'-separated specs,
-nurbs_cnc.io.constraint_spec); all but machine apply from the next fit. A built-in CL example
-(``program: fan``) is fitted with the settings it ships, as ``nurbs-cnc simulate`` fits it;
-the fit parameters the user sets (at launch or later) override those.
+nurbs_cnc.io.constraint_spec); all but machine apply from the next fit. Their defaults are
+FitOptions' (the same fit as ``nurbs-cnc fit`` and ``simulate``, a built-in CL example such as
+``program: fan`` included). A feed correction the (u, s) table cannot support at eps_mse is fitted
+at the tightest eps it does (the document's feed_correction.eps_mse says which).
 """
 from __future__ import annotations
 
@@ -69,11 +70,6 @@ class FitterNode(Node):
         super().__init__("fitter", namespace=cdr.NAMESPACE, **kwargs)
         self.params = declare(self, PARAMS)
         self.machine = load_machine(self.params["machine"], reuse=machine)
-        # The fit parameters the user set (at launch, or later): they override a CL example's own
-        # settings. rclpy keeps the launch-time overrides in no public attribute.
-        self.fit_parameters_set = set(getattr(self, "_parameter_overrides", {})) & set(FIT_PARAMETERS)
-        self.add_post_set_parameters_callback(
-            lambda changed: self.fit_parameters_set.update({p.name for p in changed} & set(FIT_PARAMETERS)))
         self.diagnostics = Diagnostics(self)
         self.toolpath_pub = self.create_publisher(String, common.TOOLPATH, qos.LATCHED)
         self.path_pub = self.create_publisher(Path, common.TOOLPATH_PATH, qos.LATCHED)
@@ -82,20 +78,15 @@ class FitterNode(Node):
         self.fits = 0
 
     # -- fitting ------------------------------------------------------------------------------
-    def _options(self, program: str = ""):
-        """FitOptions from the fit parameters. A built-in CL example starts from the settings it
-        ships (as ``simulate`` uses them), and only the fit parameters the user set override them."""
+    def _options(self):
+        """FitOptions from the fit parameters."""
         from nurbs_cnc.io.constraint_spec import parse_constraints
-        from nurbs_cnc.pipeline.inputs import example_fit_options
 
         def option(name):
             value = FIT_SETTINGS[name].internal(self.get_parameter(name).value)
             return parse_constraints(value) if name == "constraints" else value
 
-        base = example_fit_options(program)
-        if base is None:
-            return FitOptions(**{name: option(name) for name in FIT_PARAMETERS})
-        return dataclasses.replace(base, **{name: option(name) for name in sorted(self.fit_parameters_set)})
+        return FitOptions(**{name: option(name) for name in FIT_PARAMETERS})
 
     def _fit_program(self, program: str):
         from nurbs_cnc.pipeline.inputs import load_toolpath
@@ -104,7 +95,7 @@ class FitterNode(Node):
         if not program:
             raise NurbsCncError("parameter 'program' is empty: set it to a CL file, toolpath JSON or example name")
         eps = self.get_parameter("eps_mse").value
-        document = load_toolpath(program, fcp_eps=eps, machine=self.machine, options=self._options(program))
+        document = load_toolpath(program, fcp_eps=eps, machine=self.machine, options=self._options())
         return prepare_toolpath(document, eps)
 
     def _publish(self, document) -> dict:

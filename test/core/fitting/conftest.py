@@ -1,8 +1,13 @@
 """Shared data for the fitting tests: small analytic CL paths."""
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))  # independent.py, the scipy-only check of a fit
 
 
 def helix_points(n: int = 60, turns: float = 1.0):

@@ -91,7 +91,9 @@ def test_constraint_errors():
     with pytest.raises(InputError, match="index 30 must be a point index in \\[0, 29\\]"):
         fit_toolpath(_line(), constraints=(PositionConstraint(30),))
     with pytest.raises(InputError, match="the start point's derivatives up to order 2 are already fixed"):
-        fit_toolpath(_line(), constraints=(TangentConstraint(0, (1, 0, 0)),))
+        fit_toolpath(_line(), constraints=(TangentConstraint(0, (1, 0, 0)),), start_continuity=2)
+    # The default fixes the start point only: a tangent there is the user's to set.
+    assert fit_toolpath(_line(), constraints=(TangentConstraint(0, (1, 0.3, 0)),)).ok
     with pytest.raises(InputError, match="direction must be non-zero"):
         fit_toolpath(_line(), constraints=(TangentConstraint(5, (0, 0, 0)),))
     with pytest.raises(InputError, match="derivative order 3 must be 1 or 2"):

@@ -1,15 +1,44 @@
-"""The example cases: the committed fits equal fresh ones; the fan has the shape others rely on."""
+"""The example cases: every CL example fits with the default options and holds the safety rule
+(checked with scipy's BSpline, not the fitter's code); the committed fits equal fresh ones; the fan
+has the shape others rely on."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 from scipy.signal import find_peaks
 
+from independent import check
+
 from nurbs_cnc import examples
-from nurbs_cnc.core.fitting import fit_toolpath
+from nurbs_cnc.core.fitting import FitOptions, fit_toolpath
 from nurbs_cnc.core.machine import load_machine
 from nurbs_cnc.examples import _cache, fan, fan_half, fan_toolpath, spiral_toolpath, toolpath1_toolpath
 from nurbs_cnc.io.cl_files import parse_csv
+
+CL_EXAMPLES = ["toolpath1", "spiral", "fan", "fan_half", "rounded_square"]
+
+
+@pytest.mark.parametrize("name", CL_EXAMPLES)
+def test_every_cl_example_fits_with_the_defaults_and_holds_the_safety_rule(name):
+    """The issue's first check: no example needs options of its own any more. The committed
+    default fit (``<name>_fit``) is converged, meets e_max and 1 mrad at the points, and, measured
+    independently both ways, stays within tol + h_k of the polyline between the points."""
+    module = __import__(f"nurbs_cnc.examples.{name}", fromlist=["cl_data"])
+    cl = module.cl_data()
+    document = examples.build(f"{name}_fit")
+    report = document.fit_report
+    assert report["status"] == "converged" and report["weighting"] == "scale_free"
+    assert report["max_error"] <= 0.02
+    if cl.tool_axes is not None:
+        assert report["max_orientation_error"] <= 1e-3
+    measured = check(document, cl.positions, cl.tool_axes, tol=0.02, tol_orientation=1e-3)
+    assert measured.point_error <= 0.02 + 1e-4
+    assert measured.worst_ratio <= 1.0, measured
+    if cl.tool_axes is not None:
+        assert measured.axis_ratio <= 1.0, measured
+    # And the report says what the independent check finds (to the sampling).
+    assert measured.curve_to_polyline == pytest.approx(report["max_deviation"], abs=2e-3)
+    assert measured.polyline_to_curve == pytest.approx(report["max_polyline_deviation"], abs=2e-3)
 
 
 @pytest.mark.parametrize("name", sorted(_cache.CASES))
@@ -44,13 +73,17 @@ def test_cl_examples_parse_back_exactly(name):
 
 
 def test_fitted_examples_are_registered_documents():
-    for name in ("toolpath1_toolpath", "spiral_toolpath", "fan_toolpath"):
+    for name in _cache.CASES:
         doc = examples.build(name)
         assert doc.arc_length is not None and doc.arc_length.eps == 1e-12
         assert doc.fit_report["status"] == "converged"
         assert "elapsed_s" not in doc.fit_report
     assert spiral_toolpath.document().spline().has_orientation
+    # The thesis' reproductions: toolpath 1 from 16 to 17 control points, the spiral's 21.
     assert toolpath1_toolpath.document().fit_report["control_points"] == 17
+    assert spiral_toolpath.document().fit_report["control_points"] == 21
+    for name in _cache.THESIS:
+        assert examples.build(name).fit_report["weighting"] == "thesis"
 
 
 def test_fan_data_and_fit_shape():
@@ -104,7 +137,7 @@ def test_thesis_jerk_weight_cannot_hold_the_fan_turns():
     not the number of control points, limits the error. With every data point as a control point
     the alpha = 1e-8 fit misses the data by > 1 mm and rounds the 0.3 1/mm turns below 0.2; at
     1e-12 the error stays above e_max on a floor it reaches at 65 control points; 1e-13 holds it."""
-    cl, options = fan.cl_data(), fan.fit_options()
+    cl, options = fan.cl_data(), fan_toolpath.options()
     u = np.linspace(0, 1, 100001)
     best = {}
     for alpha in (1e-8, 1e-12, 1e-13):

@@ -1,4 +1,5 @@
-"""The thesis' cases through fit_toolpath: toolpath 1, the spiral, the closed rounded square."""
+"""The thesis' cases through fit_toolpath with the thesis' method (FitOptions.thesis()): toolpath 1,
+the spiral, the closed rounded square; and what the loop reports when it misses."""
 from __future__ import annotations
 
 import dataclasses
@@ -7,8 +8,8 @@ import numpy as np
 import pytest
 
 from nurbs_cnc.core.errors import ConvergenceError
-from nurbs_cnc.core.fitting import FitStatus, fit_toolpath
-from nurbs_cnc.examples import rounded_square, spiral, toolpath1
+from nurbs_cnc.core.fitting import FitOptions, FitStatus, fit_toolpath
+from nurbs_cnc.examples import rounded_square, spiral, spiral_toolpath, toolpath1
 
 SEED_TP1 = dict(control_points=33, iterations=17, mean_error_mm=0.00448, max_error_mm=0.0129,
                 chord_error_sum_mm=0.00450, max_orientation_error_mrad=0.9001)  # seed_cases.yaml
@@ -43,7 +44,7 @@ def _check_result(result, cl, tol_position, tol_orientation, tol_chord=None):
 
 def test_toolpath1_meets_all_three_tolerances_from_16_control_points():
     cl = toolpath1.cl_data()
-    result = fit_toolpath(cl, toolpath1.fit_options())
+    result = fit_toolpath(cl, FitOptions.thesis())
     r = result.report
     assert r.initial_control_points == 16  # floor(300 / 20) + 1, as in the thesis
     _check_result(result, cl, 0.02, 0.001, tol_chord=0.005)
@@ -56,18 +57,18 @@ def test_toolpath1_meets_all_three_tolerances_from_16_control_points():
 
 def test_spiral_meets_tolerances_and_length():
     cl = spiral.cl_data()
-    result = fit_toolpath(cl, spiral.fit_options())
+    result = fit_toolpath(cl, spiral_toolpath.options())
     _check_result(result, cl, 0.02, 0.001)
     r = result.report
     assert r.length == pytest.approx(273.860, rel=5e-4)   # the thesis' figure, within 0.05 %
     assert r.length == pytest.approx(spiral.ANALYTIC_LENGTH, rel=5e-4)
-    assert 15 <= r.control_points <= 30                   # the thesis used 21
+    assert r.control_points == 21                         # the thesis' count, held at once
 
 
 def test_closed_rounded_square_meets_tolerances_with_c2_seam():
     cl = rounded_square.cl_data()
     assert cl.n_points == 613
-    result = fit_toolpath(cl, rounded_square.fit_options())
+    result = fit_toolpath(cl, FitOptions.thesis(alpha=1e-10))  # see rounded_square.py for the alpha
     r = result.report
     assert r.closed and r.initial_control_points == 31
     _check_result(result, cl, 0.02, 0.001, tol_chord=0.005)
@@ -79,15 +80,24 @@ def test_closed_rounded_square_meets_tolerances_with_c2_seam():
     assert max(r.seam.tool_axis_jumps) <= 1e-6
 
 
-def test_cap_returns_the_best_fit_with_its_errors():
+@pytest.mark.parametrize("options", [FitOptions(), FitOptions.thesis()], ids=["default", "thesis"])
+def test_cap_returns_the_best_fit_with_its_errors_and_where(options):
     cl = toolpath1.cl_data()
-    result = fit_toolpath(cl, toolpath1.fit_options(), tol_position=1e-5, max_control_points=20)
+    result = fit_toolpath(cl, options, tol_position=1e-5, max_control_points=20)
     assert result.status is FitStatus.MAX_CONTROL_POINTS and not result.ok
     r = result.report
     assert r.control_points <= 20 and "cap of 20 control points" in r.message
-    assert "max point error" in r.message and "the error likely comes from the weights" not in r.message
+    assert "max point error" in r.message and "weights hold it" not in r.message
     best = min(r.history, key=lambda h: h.max_error)
     assert r.max_error == pytest.approx(best.max_error)
+    # Where and what: the worst point, its arc length, the measure, and the options that help.
+    k = r.where["point"]
+    assert r.where["measure"] == "point error" and r.where["value"] == pytest.approx(result.point_errors.max())
+    assert result.point_errors[k] == pytest.approx(result.point_errors.max())
+    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(cl.positions, axis=0), axis=1))][k]
+    assert r.where["s_mm"] == pytest.approx(s)
+    assert f"at point {k} (s = {s:.6g} mm along the path)" in r.message
+    assert "--max-control-points" in r.message and "--tol-position" in r.message
     with pytest.raises(ConvergenceError) as info:
         result.raise_for_status()
     assert info.value.best is result
@@ -95,7 +105,7 @@ def test_cap_returns_the_best_fit_with_its_errors():
 
 def test_progress_callback_sees_every_pass_and_can_cancel():
     seen = []
-    options = dataclasses.replace(spiral.fit_options(), initial_control_points=None)  # the 5 % start: many passes
+    options = dataclasses.replace(spiral_toolpath.options(), initial_control_points=None)  # the 5 % start: many passes
     result = fit_toolpath(spiral.cl_data(), options, progress=lambda rec: seen.append(rec) or None)
     assert len(seen) > 3 and [s.iteration for s in seen] == list(range(len(result.report.history)))
     stop = fit_toolpath(spiral.cl_data(), options, progress=lambda rec: rec.iteration < 2)
@@ -116,12 +126,14 @@ def test_planar_points_fit_in_two_dimensions():
 
 
 def test_a_cap_reached_near_interpolation_names_the_weights():
-    """The fan's 3 mm turns under the thesis' alpha = 1e-8: even 86 control points for 89 points
-    miss by ~2 mm, and the message points at alpha (the example fits at 1e-13)."""
+    """The fan's 3 mm turns under Eq. 3.66 as printed with alpha = 1e-8: even 86 control points
+    for 89 points miss by ~2 mm (and leave the data's bounding box), and the message points at
+    the weighting and at alpha, with values to try."""
     from nurbs_cnc.examples import fan
 
-    result = fit_toolpath(fan.cl_data(), degree=5, tol_chord=None, alpha=1e-8)
-    assert result.status is FitStatus.MAX_CONTROL_POINTS
+    result = fit_toolpath(fan.cl_data(), FitOptions.thesis(degree=5, tol_chord=None))
+    assert result.status in (FitStatus.MAX_CONTROL_POINTS, FitStatus.OUT_OF_BOUNDS) and not result.ok
     assert result.report.max_error > 1.0 and result.report.control_points >= 0.75 * 89
-    assert ("points the error likely comes from the weights, beta = 1000 and alpha = 1e-08" in result.report.message
-            and "want a far smaller alpha" in result.report.message)
+    message = result.report.message
+    assert "the weights hold it" in message and "--weighting scale_free" in message
+    assert "--alpha 1e-10" in message and "--beta 10" in message

@@ -8,15 +8,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from nurbs_cnc.core.fitting import fit_toolpath
+from nurbs_cnc.core.fitting import FitOptions, fit_toolpath
 from nurbs_cnc.core.geometry import NurbsCurve, gram_matrix
 from nurbs_cnc.examples import fan_half
 
 
 def _study(**weights):
-    # As in the thesis: one node per pass at the worst point until there are 20 control points.
-    return fit_toolpath(fan_half.cl_data(), degree=3, tol_position=1e-9, tol_chord=None, max_control_points=20,
-                        gamma=1.0, **weights)
+    # As in the thesis: its method (Eq. 3.66 as printed), one node per pass at the worst point until
+    # there are 20 control points.
+    return fit_toolpath(fan_half.cl_data(), FitOptions.thesis(degree=3, tol_position=1e-9, tol_chord=None,
+                                                              max_control_points=20, gamma=1.0, **weights))
 
 
 def _jerk(curve: NurbsCurve) -> float:
