@@ -6,7 +6,8 @@ This module measures, for every span k of the polyline (:mod:`.polyline`):
 
 * curve -> polyline: the curve between the parameters of q_k and q_k+1, sampled densely, against
   the segments k - 1, k, k + 1 (the nearest part of the program there);
-* polyline -> curve: points of segment k against the sampled curve over the spans k - 1 .. k + 1;
+* polyline -> curve: points of segment k against the sampled curve over span k and its neighbouring
+  samples;
 * the tool axis likewise: the curve's O(u) (Eq. 3.54 between the points) against the program's
   axis, great-circle interpolated along the segment, at the matched places, both ways.
 
@@ -14,7 +15,8 @@ Each distance is normalized by its allowance, ``tol_position + h_k`` (``tol_orie
 h_theta_k`` for the axis); a span's violation is its largest ratio. The fit is safe when every
 ratio is <= 1 and no curve sample leaves the data's bounding box grown by ``tol_position +
 max h``. Samples per span: enough that the curve's sagitta between two of them, at the data's
-curvature there, stays below 1 % of the tolerance (at least one, at most ``MAX_SAMPLES``).
+curvature there, stays below 1 % of the tolerance (at least one, three on spans longer than
+``LONG_CHORD`` tolerances, at most ``MAX_SAMPLES``).
 """
 from __future__ import annotations
 
@@ -28,6 +30,7 @@ from nurbs_cnc.core.geometry import NurbsCurve
 __all__ = ["Deviation", "MAX_SAMPLES", "polyline_deviation"]
 
 MAX_SAMPLES = 64         # curve samples per span, at most
+LONG_CHORD = 25.0        # spans longer than this x tol_position get at least 3 samples (else 1)
 SAMPLE_SAGITTA = 0.01    # of tol_position: the curve's sagitta between two samples
 _PAIR_CHUNK = 1_000_000  # point-segment pairs evaluated at once (memory bound)
 
@@ -75,7 +78,8 @@ def _segment_distance(x, a, b):
     with np.errstate(divide="ignore", invalid="ignore"):
         t = np.where(L2 > 0, np.einsum("ij,ij->i", x - a, ab) / L2, 0.0)
     t = np.clip(t, 0.0, 1.0)
-    return np.linalg.norm(x - a - t[:, None] * ab, axis=1), t
+    r = x - a - t[:, None] * ab
+    return np.sqrt(np.einsum("ij,ij->i", r, r)), t
 
 
 def _sample_counts(poly: Polyline, tol: float) -> np.ndarray:
@@ -83,7 +87,7 @@ def _sample_counts(poly: Polyline, tol: float) -> np.ndarray:
     k = poly.curvature
     with np.errstate(divide="ignore"):
         step = np.where(k > 0, np.sqrt(8.0 * SAMPLE_SAGITTA * tol / np.maximum(k, 1e-300)), np.inf)
-    low = np.where(c > tol, 3, 1)
+    low = np.where(c > LONG_CHORD * tol, 3, 1)
     return np.clip(np.ceil(c / step), low, MAX_SAMPLES).astype(int)
 
 
@@ -142,11 +146,10 @@ def _polyline_to_curve(poly, P, Uc, Oc, counts, tol, tol_o, allowance, axis_allo
     i = np.arange(span.size) - np.repeat(np.cumsum(counts) - counts, counts) + 1
     t = i / (counts[span] + 1.0)
     Y = q[span] + t[:, None] * (q[span + 1] - q[span])
-    # Curve segments of the window: from the start of span k - 1 to the end of span k + 1 (not
-    # across the seam of a closed path: a narrower window only makes the check stricter).
-    k = np.arange(n)
-    lo = start[np.maximum(k - 1, 0)]
-    hi = start[np.minimum(k + 2, n)]
+    # Curve segments of the window: span k's and one on either side (not across the seam of a closed
+    # path: a narrower window only makes the check stricter).
+    lo = np.maximum(start[:-1] - 1, 0)
+    hi = np.minimum(start[1:] + 1, start[-1])
     width = (hi - lo)[span]
     ratio = np.full(Y.shape[0], np.inf)
     dist = np.full(Y.shape[0], np.inf)

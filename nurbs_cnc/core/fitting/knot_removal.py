@@ -17,24 +17,26 @@ from nurbs_cnc.core.geometry import NurbsCurve
 __all__ = ["knot_density", "redistributed_knots", "removal_bounds"]
 
 
-def _bound(U: np.ndarray, P: np.ndarray, p: int, r: int) -> float:
-    """B_r of removing the simple knot U[r] (U[r] < U[r + 1]) once, from control points P (n + 1, d)."""
-    u = U[r]
+def _bounds(U: np.ndarray, P: np.ndarray, p: int, r: np.ndarray) -> np.ndarray:
+    """B_r of removing each simple knot U[r] once (Piegl & Tiller A5.8 with t = 0, all r at once),
+    from control points P (n + 1, d); shape (len(r),)."""
+    u = U[r][:, None]
     first, last = r - p, r - 1
-    temp = np.zeros((last - first + 3, P.shape[1]))
-    temp[0] = P[first - 1]
-    temp[-1] = P[last + 1]
-    i, j, ii, jj = first, last, 1, last - first + 1
-    while j - i > 0:
-        ai = (u - U[i]) / (U[i + p + 1] - U[i])
-        aj = (u - U[j]) / (U[j + p + 1] - U[j])
-        temp[ii] = (P[i] - (1.0 - ai) * temp[ii - 1]) / ai
-        temp[jj] = (P[j] - aj * temp[jj + 1]) / (1.0 - aj)
-        i, ii, j, jj = i + 1, ii + 1, j - 1, jj - 1
-    if j - i < 0:
-        return float(np.linalg.norm(temp[ii - 1] - temp[jj + 1]))
-    ai = (u - U[i]) / (U[i + p + 1] - U[i])
-    return float(np.linalg.norm(P[i] - (ai * temp[ii + 1] + (1.0 - ai) * temp[ii - 1])))
+    width = p + 2                                   # temp[0] .. temp[last - first + 2]
+    temp = np.zeros((r.size, width, P.shape[1]))
+    temp[:, 0] = P[first - 1]
+    temp[:, -1] = P[last + 1]
+    i, j, ii, jj = first.copy(), last.copy(), 1, width - 2
+    for _ in range(p // 2):                          # while j - i > 0: the same count for every r
+        ai = (u[:, 0] - U[i]) / (U[i + p + 1] - U[i])
+        aj = (u[:, 0] - U[j]) / (U[j + p + 1] - U[j])
+        temp[:, ii] = (P[i] - (1.0 - ai)[:, None] * temp[:, ii - 1]) / ai[:, None]
+        temp[:, jj] = (P[j] - aj[:, None] * temp[:, jj + 1]) / (1.0 - aj)[:, None]
+        i, j, ii, jj = i + 1, j - 1, ii + 1, jj - 1
+    if p % 2 == 0:                                   # j - i < 0: the two sweeps meet between points
+        return np.linalg.norm(temp[:, ii - 1] - temp[:, jj + 1], axis=1)
+    ai = ((u[:, 0] - U[i]) / (U[i + p + 1] - U[i]))[:, None]
+    return np.linalg.norm(P[i] - (ai * temp[:, ii + 1] + (1.0 - ai) * temp[:, ii - 1]), axis=1)
 
 
 def removal_bounds(curve: NurbsCurve) -> tuple[np.ndarray, np.ndarray]:
@@ -44,14 +46,12 @@ def removal_bounds(curve: NurbsCurve) -> tuple[np.ndarray, np.ndarray]:
     """
     U = curve.knots
     p = curve.degree
-    P = curve.control_points
-    values, bounds = [], []
-    for r in range(p + 1, U.size - p - 1):
-        if U[r] == U[r - 1] or U[r] == U[r + 1]:
-            continue
-        values.append(float(U[r]))
-        bounds.append(_bound(U, P, p, r))
-    return np.array(values), np.array(bounds)
+    r = np.arange(p + 1, U.size - p - 1)
+    simple = (U[r] != U[r - 1]) & (U[r] != U[r + 1])
+    r = r[simple]
+    if not r.size:
+        return np.zeros(0), np.zeros(0)
+    return U[r].astype(float), _bounds(U, curve.control_points, p, r)
 
 
 def knot_density(curves, tolerances) -> tuple[np.ndarray, np.ndarray]:

@@ -187,38 +187,49 @@ def _candidates(problem: FitProblem, p: _Pass) -> tuple[np.ndarray, np.ndarray, 
     return u[keep][order], v[keep][order], m[keep][order]
 
 
-def _insert_nodes(knots: np.ndarray, degree: int, locations: np.ndarray, count: int | None,
-                  u_bar: np.ndarray, need_data: bool) -> tuple[np.ndarray, list]:
-    """Insert nodes at ``locations`` (worst first): ``count`` of them, more than ``degree - 1`` knot
-    spans apart (the thesis' single node and its batches), or with ``count`` None one in every
-    knot span that holds a location.
+def _insert_nodes(knots: np.ndarray, degree: int, locations: np.ndarray, count: int,
+                  u_bar: np.ndarray, need_data: bool, violations: np.ndarray | None = None) -> tuple[np.ndarray, list]:
+    """Insert up to ``count`` nodes at ``locations`` (worst first).
 
-    A node lowers the error in the spans around it as well, so nodes of one pass are kept apart
-    (or to one per span); see :func:`_admissible_knot` for where the knot goes.
+    One node per pass (the thesis), or several kept more than ``degree - 1`` knot spans apart
+    when ``violations`` is None: a node lowers the error in the spans around it as well. With
+    ``violations`` (the default's batches) one location per knot span, and a span whose error is
+    v tolerances is cut into ceil(v^(1/(p+1))) parts, at most MAX_SPLIT (the error of a degree-p
+    spline falls with the span length^(p+1)). See :func:`_admissible_knot` for where a knot goes.
     """
     U = np.asarray(knots, dtype=float)
     breaks = np.unique(U)
     spans = np.searchsorted(breaks, locations, side="right")
-    separation = 0 if count is None or count > 1 else max(degree - 1, 0)
+    separation = 0 if violations is not None else max(degree - 1, 0)
     blocked = np.zeros(breaks.size + 1, dtype=bool)
     inserted = []
-    for u_star, span in zip(locations, spans):
-        if count is not None and len(inserted) >= count:
+    for j, (u_star, span) in enumerate(zip(locations, spans)):
+        if len(inserted) >= count:
             break
         if blocked[max(span - separation, 0): span + separation + 1].any():
             continue
-        u_hat = _admissible_knot(U, degree, float(u_star), u_bar, need_data)
-        if u_hat is None:
-            continue
-        U = np.insert(U, int(np.searchsorted(U, u_hat, side="right")), u_hat)  # Eq. 3.26
+        targets = [float(u_star)]
+        if violations is not None and 1 <= span < breaks.size:
+            a, b = breaks[span - 1], breaks[span]
+            held = int(np.count_nonzero((u_bar > a) & (u_bar < b)))  # each part keeps a few data points
+            parts = int(min(np.ceil(violations[j] ** (1.0 / (degree + 1))), MAX_SPLIT, held // (degree + 1)))
+            if parts > 2:
+                targets = list(a + (b - a) * np.arange(1, parts) / parts)
+        for target in targets[: count - len(inserted)]:
+            u_hat = _admissible_knot(U, degree, target, u_bar, need_data)
+            if u_hat is None:
+                continue
+            U = np.insert(U, int(np.searchsorted(U, u_hat, side="right")), u_hat)  # Eq. 3.26
+            inserted.append(target)
         blocked[span] = True
-        inserted.append(float(u_star))
     return U, inserted
 
 
-# Nodes per pass by default: this fraction of the count, one per knot span at the worst places (a
-# node fixes its neighbours' errors too: more at once overshoot, which removal then has to undo).
+# Nodes per pass by default: this fraction of the count, at the worst places, one per knot span or,
+# where the error is many tolerances, up to MAX_SPLIT - 1 (a node fixes its neighbours' errors too:
+# more at once overshoot, which the redistribution then has to undo).
 GROWTH = 0.25
+MAX_SPLIT = 4
 # A knot span holding more than this many times p + 1 data points is split where its error is,
 # whatever the node rule says (see _admissible_knot).
 LONG_SPAN = 2
@@ -393,6 +404,12 @@ def _solve(ctx: _Context, knots, u, progress):
     if not ctx.problem.scale_free:
         return _refine(ctx, knots, u, progress, correct=True)
     status, message, best, current, iteration = _refine(ctx, knots, u, progress, correct=False)
+    if status in (FitStatus.STALLED, FitStatus.MAX_CONTROL_POINTS):
+        # Sparse data turning sharply: the chord-length parameters are too far from the curve's
+        # own for a spline to follow. Start again correcting them on every pass (the thesis' loop).
+        retry = _refine(ctx, knots, u, progress, iteration + 1, correct=True)
+        if retry[0] is FitStatus.CONVERGED or retry[2].violation < best.violation:
+            status, message, best, current, iteration = retry
     if status is FitStatus.CONVERGED and ctx.problem.remove_knots and ctx.problem.tol_position is not None:
         current, iteration = _redistribute(ctx, current, iteration, progress)
         corrected = _correct(ctx, current)
@@ -402,11 +419,13 @@ def _solve(ctx: _Context, knots, u, progress):
     return status, message, best, current, iteration
 
 
-# Dense data: the loop first runs on every k-th row (at most FIT_ROWS of them, with every corner and
-# straight-span sample), where a pass costs a fraction; the result is then checked, and where needed
-# refined, on all rows. The data beyond FIT_ROWS add nothing a spline with far fewer control points
+# Dense data: the loop first runs on every k-th row (about FIT_ROWS of them, with every corner, every
+# straight-span sample, and every row of a stretch where skipping rows would move the polyline by more
+# than KEEP_SHAPE x tol_position), where a pass costs a fraction; the result is then checked, and where
+# needed refined, on all rows. The rows skipped add nothing a spline with far fewer control points
 # could use, but they are all checked.
 FIT_ROWS = 2500
+KEEP_SHAPE = 0.25
 
 
 def _decimated(problem: FitProblem) -> tuple[FitProblem, np.ndarray] | None:
@@ -414,9 +433,9 @@ def _decimated(problem: FitProblem) -> tuple[FitProblem, np.ndarray] | None:
     n = poly.points.shape[0]
     if not problem.scale_free or n <= FIT_ROWS or problem.constraints:
         return None
+    step = int(np.ceil(n / FIT_ROWS))
     keep = np.zeros(n, dtype=bool)
-    keep[:: int(np.ceil(n / FIT_ROWS))] = True
-    keep[[0, -1]] = True
+    keep |= _shape_rows(poly.points, step, KEEP_SHAPE * problem.tol_position)
     keep[poly.corners] = True
     sample = poly.origin < 0
     keep |= sample | np.concatenate((sample[1:], [False])) | np.concatenate(([False], sample[:-1]))
@@ -425,6 +444,41 @@ def _decimated(problem: FitProblem) -> tuple[FitProblem, np.ndarray] | None:
                       tol=problem.tol_position or 0.0, resample_long_spans=False)
     sub = replace(sub, origin=poly.origin[rows])
     return replace(problem, polyline=sub, max_control_points=min(problem.max_control_points, rows.size)), rows
+
+
+def _shape_rows(q: np.ndarray, step: int, eps: float) -> np.ndarray:
+    """Rows to keep so that the polyline through them stays within eps of the one through all:
+    blocks of ``step`` rows whose points leave their chord by more are halved, recursively."""
+    n = q.shape[0]
+    keep = np.zeros(n, dtype=bool)
+    keep[[0, -1]] = True
+    open_block = np.ones(int(np.ceil((n - 1) / step)), dtype=bool)
+    while step >= 1 and open_block.any():
+        starts = np.arange(open_block.size) * step
+        ends = np.minimum(starts + step, n - 1)
+        rows = np.arange(n - 1)
+        block = np.minimum(rows // step, open_block.size - 1)
+        a, b = q[starts[block]], q[ends[block]]
+        ab = b - a
+        t = np.clip(np.einsum("ij,ij->i", q[rows] - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300), 0, 1)
+        d = q[rows] - a - t[:, None] * ab
+        bad = np.zeros(open_block.size, dtype=bool)
+        np.logical_or.at(bad, block, np.einsum("ij,ij->i", d, d) > eps * eps)
+        good = open_block & ~bad
+        keep[starts[good]] = True
+        keep[ends[good]] = True
+        if step == 1:
+            keep[starts[open_block]] = True
+            keep[ends[open_block]] = True
+            break
+        # The bad blocks split into two of half the size for the next round.
+        child = np.zeros(int(np.ceil((n - 1) / (step // 2 or 1))), dtype=bool)
+        half = max(step // 2, 1)
+        for offset in range(int(np.ceil(step / half))):
+            idx = (np.flatnonzero(open_block & bad) * step + offset * half) // half
+            child[idx[idx < child.size]] = True
+        open_block, step = child, half
+    return keep
 
 
 def _spread(u_all: np.ndarray, rows: np.ndarray, u_rows: np.ndarray) -> np.ndarray:
@@ -493,23 +547,23 @@ SMOOTHING = 10.0
 MAX_SMOOTHING = 1e8
 
 
-def _smooth_bulges(ctx: _Context, knots, current: _Pass, locations, measures):
+def _smooth_bulges(ctx: _Context, knots, current: _Pass, locations, violations, measures):
     """Raise the jerk weight on the chords where the curve bulges between points with a knot
     inside; returns the remaining candidates and whether any chord was smoothed."""
     u = current.u
     chord = np.clip(np.searchsorted(u, locations, side="right") - 1, 0, u.size - 2)
     inner = np.unique(knots)[1:-1]
     has_knot = np.searchsorted(inner, u[chord + 1]) > np.searchsorted(inner, u[chord], side="right")
-    bulge = (measures >= 3) & has_knot
+    bulge = (measures == 3) & has_knot  # the tool axis' deviations need knots, not smoothing
     if not bulge.any():
-        return locations, measures, False
+        return locations, violations, measures, False
     scale = ctx.scale
     smoothing = np.ones(u.size - 1) if scale.smoothing is None else scale.smoothing.copy()
     hit = np.unique(np.clip(chord[bulge][:, None] + np.arange(-1, 2), 0, u.size - 2))
     raised = smoothing[hit] < MAX_SMOOTHING
     smoothing[hit] = np.minimum(smoothing[hit] * SMOOTHING, MAX_SMOOTHING)
     ctx.scale = replace(scale, smoothing=smoothing)
-    return locations[~bulge], measures[~bulge], bool(raised.any())
+    return locations[~bulge], violations[~bulge], measures[~bulge], bool(raised.any())
 
 
 def _refine(ctx: _Context, knots, u, progress, iteration: int = 0, correct: bool = True):
@@ -527,17 +581,16 @@ def _refine(ctx: _Context, knots, u, progress, iteration: int = 0, correct: bool
         if current.violation <= 1.0:
             ctx.history.append(_record(iteration, current))
             return FitStatus.CONVERGED, "", best, current, iteration
-        locations, _, measures = _candidates(problem, current)
+        locations, violations, measures = _candidates(problem, current)
         smoothed = False
-        if not correct and problem.scale_free:
-            locations, measures, smoothed = _smooth_bulges(ctx, knots, current, locations, measures)
+        if problem.scale_free:
+            locations, violations, measures, smoothed = _smooth_bulges(ctx, knots, current, locations, violations,
+                                                                       measures)
         room = problem.max_control_points - n_control
-        count = min(max(1, int(np.ceil(GROWTH * n_control))) if problem.insertions is None else problem.insertions,
-                    room)
-        new_knots, inserted = (_insert_nodes(knots, p, locations, count, current.u_next, need_data)
-                               if room > 0 else (knots, []))
-        if len(inserted) > room:
-            new_knots, inserted = _insert_nodes(knots, p, locations, room, current.u_next, need_data)
+        batch = problem.insertions is None
+        count = min(max(1, int(np.ceil(GROWTH * n_control))) if batch else problem.insertions, room)
+        new_knots, inserted = (_insert_nodes(knots, p, locations, count, current.u_next, need_data,
+                                             violations if batch else None) if room > 0 else (knots, []))
         reason = _MEASURES[int(measures[0])] if measures.size else "deviation between points (smoothed)"
         if not inserted and smoothed:
             _note(ctx, progress, _record(iteration, current, reason=reason))
@@ -622,30 +675,26 @@ def _note(ctx: _Context, progress, record: IterationRecord) -> None:
 # Knot removal: a knot is tried when its bound (knot_removal) plus the error its neighbourhood
 # has already used stays below this many tolerances (the refit does better than the bound).
 REMOVAL_REACH = 1.5
-REMOVAL_ROUNDS = 60
+REMOVAL_ROUNDS = 12
 
 
 def _local_use(problem: FitProblem, p: _Pass, knots: np.ndarray) -> np.ndarray:
     """For every interior knot: the largest normalized error of the points and spans within
-    p + 1 knots of it (the part of the curve its removal changes), shape (len(knots),)."""
+    p + 1 knot spans of it (the part of the curve its removal changes), shape (len(knots),)."""
     deg = problem.degree
     e = p.e / problem.tol_position
     if p.theta is not None and problem.tol_orientation is not None:
         e = np.maximum(e, p.theta / problem.tol_orientation)
-    spans_u = 0.5 * (p.u[:-1] + p.u[1:])
-    s = p.deviation.span_violation if p.deviation is not None else np.zeros(spans_u.size)
-    U = p.lower.knots
-    breaks = np.unique(U)
-    at = np.searchsorted(breaks, knots)
-    lo = breaks[np.maximum(at - deg - 1, 0)]
-    hi = breaks[np.minimum(at + deg + 1, breaks.size - 1)]
-    out = np.zeros(knots.size)
-    order_p = np.argsort(p.u, kind="stable")
-    for i, (a, b) in enumerate(zip(lo, hi)):
-        a_p, b_p = np.searchsorted(p.u, [a, b], sorter=order_p)
-        a_s, b_s = np.searchsorted(spans_u, [a, b])
-        out[i] = max(e[order_p[a_p:b_p]].max(initial=0.0), s[a_s:b_s].max(initial=0.0))
-    return out
+    if p.deviation is not None:
+        e = np.maximum(e, np.concatenate([p.deviation.span_violation, [0.0]]))
+    breaks = np.unique(p.lower.knots)
+    span = np.clip(np.searchsorted(breaks, p.u, side="right") - 1, 0, breaks.size - 2)
+    per_span = np.zeros(breaks.size - 1)
+    np.maximum.at(per_span, span, e)
+    padded = np.concatenate([np.zeros(deg + 1), per_span, np.zeros(deg + 1)])
+    window = np.max(np.stack([padded[k: k + per_span.size] for k in range(2 * deg + 3)]), axis=0)
+    at = np.searchsorted(breaks, knots)                       # knot = breaks[at]: spans at - 1 and at
+    return np.maximum(window[np.clip(at - 1, 0, per_span.size - 1)], window[np.clip(at, 0, per_span.size - 1)])
 
 
 def _removal_candidates(problem: FitProblem, p: _Pass, blocked: set) -> list[float]:
@@ -655,21 +704,19 @@ def _removal_candidates(problem: FitProblem, p: _Pass, blocked: set) -> list[flo
         return []
     cost = bound / problem.tol_position
     if p.upper is not None and problem.tol_orientation is not None:
-        up_values, up_bound = removal_bounds(p.upper)
-        cost = np.maximum(cost, up_bound / (problem.tool_axis_length * problem.tol_orientation))
+        cost = np.maximum(cost, removal_bounds(p.upper)[1] / (problem.tool_axis_length * problem.tol_orientation))
     estimate = _local_use(problem, p, values) + cost
-    order = np.argsort(estimate, kind="stable")
-    breaks = list(np.unique(p.lower.knots))
-    index = {v: breaks.index(v) for v in values}
-    taken: list[int] = []
+    index = np.searchsorted(np.unique(p.lower.knots), values)
+    taken = np.zeros(index.max() + problem.degree + 3, dtype=bool)
     picked = []
-    for k in order:
+    for k in np.argsort(estimate, kind="stable"):
         v = float(values[k])
-        if estimate[k] > REMOVAL_REACH or v in blocked:
+        if estimate[k] > REMOVAL_REACH:
+            break
+        lo, hi = max(index[k] - problem.degree - 1, 0), index[k] + problem.degree + 2
+        if v in blocked or taken[lo:hi].any():
             continue
-        if any(abs(index[v] - j) <= problem.degree + 1 for j in taken):
-            continue
-        taken.append(index[v])
+        taken[index[k]] = True
         picked.append(v)
     return picked
 

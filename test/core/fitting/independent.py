@@ -48,9 +48,12 @@ def _menger(q, closed):
     prev = q[(idx - 1) % (n - 1)] if closed else q[idx - 1]
     nxt = q[idx + 1]
     a, b = q[idx] - prev, nxt - q[idx]
-    cos = np.einsum("ij,ij->i", a, b) / np.maximum(np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1), 1e-300)
+    la, lb = np.linalg.norm(a, axis=1), np.linalg.norm(b, axis=1)
+    ok = (la > 0) & (lb > 0)
+    cos = np.where(ok, np.einsum("ij,ij->i", a, b) / np.where(ok, la * lb, 1.0), 1.0)
     ang = np.arccos(np.clip(cos, -1, 1))
-    kappa[idx] = 2 * np.sin(ang) / np.maximum(np.linalg.norm(nxt - prev, axis=1), 1e-300)
+    span = np.linalg.norm(nxt - prev, axis=1)
+    kappa[idx] = np.where(span > 0, 2 * np.sin(ang) / np.where(span > 0, span, 1.0), 0.0)
     turn[idx] = ang
     if closed:
         kappa[-1], turn[-1] = kappa[0], turn[0]
