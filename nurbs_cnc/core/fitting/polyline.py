@@ -5,16 +5,18 @@ CAM output is a polyline: the controller that ran it as G1 moves would follow th
 curve through the points leaves the chords by their sagitta where the path is curved, so the fit is
 held to the polyline with an allowance per span (the safety rule, :mod:`.deviation`)::
 
-    dist(curve, polyline) <= tol_position + h_k        on every span k, both ways
-    h_k = min(c_k^2 kappa_k / 8, h_max)                 the sagitta the data imply
+    dist(curve, polyline) <= tol_position + h_k             on every span k, both ways
+    h_k = 1.25 max over (q_k, q_k+1) of dist(P(t), chord k)  the sagitta the data imply
 
-with c_k the chord and kappa_k the larger curvature of the circles through the three points at
-either end of it (q_k-1 q_k q_k+1 and q_k q_k+1 q_k+2): the sagitta of a circle through the
-neighbouring points over that chord. One long chord next to a turn must not license a large
-excursion, so h_max = 2 x the median sagitta of the file; at a corner (a turn above
-``CORNER_ANGLE`` at one point) the spans on both sides get no allowance: a smooth curve that rounds
-a corner is not the program. The tool axis gets the same rule on the unit sphere: the allowance
-is the angle between the great-circle step and a small circle through the neighbouring axes.
+with P the cubic through the four points q_k-1 .. q_k+2 in their chord-length parameter (the
+quadratic through three at the ends of an open path): how far a smooth curve through the
+neighbouring points leaves the chord between them (on a circle: its sagitta c^2 kappa / 8; on
+uneven chords it does not give the long one the short one's turn). The 25 % cover what four points
+cannot tell of the curve between them (measured on the fan's sparse half, where the true curve
+leaves its chords by up to 1.1 times the cubic's estimate). A long span (below) gets none,
+and at a corner (a turn above ``CORNER_ANGLE`` at one point) the spans on both sides get none
+either: a smooth curve that rounds a corner is not the program. The tool axis gets the same rule on the unit sphere: the allowance is
+the angle between the great-circle step and a small circle through the neighbouring axes.
 
 Straight spans get interior samples on the chord: data for the fit, so that the curve does not
 bulge where the points leave it free. A span is straight when the sagitta its neighbours imply is
@@ -37,7 +39,6 @@ LONG_SPAN = 4.0                   # chord / median chord (and / shorter neighbou
 STRAIGHT = 0.1                    # a span whose neighbours' sagitta is below this x tol is straight
 SAMPLED_SPAN = 10.0               # ... and gets samples only when longer than this x tol
 MAX_SPAN_SAMPLES = 32             # interior samples of one long span, at most (minus one)
-ALLOWANCE_CAP = 2.0               # h_max = this x the median sagitta
 
 
 def vector_angles(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -141,20 +142,75 @@ def turning(q: np.ndarray, closed: bool) -> tuple[np.ndarray, np.ndarray]:
     return turn, kappa
 
 
-def _sagitta(q: np.ndarray, kappa: np.ndarray) -> np.ndarray:
+def _neighbour_chords(c: np.ndarray, closed: bool) -> tuple[np.ndarray, np.ndarray]:
+    left = np.concatenate(([c[-1] if closed else np.inf], c[:-1]))
+    right = np.concatenate((c[1:], [c[0] if closed else np.inf]))
+    return left, right
+
+
+def _even(c: np.ndarray, closed: bool) -> np.ndarray:
+    """Per point (M + 1,): its two chords differ by at most LONG_SPAN times (ends of an open path: no)."""
+    before = np.concatenate(([c[-1] if closed else np.inf], c))
+    after = np.concatenate((c, [c[0] if closed else np.inf]))
+    ratio = np.maximum(before, after) / np.maximum(np.minimum(before, after), 1e-300)
+    return ratio <= LONG_SPAN
+
+
+def _long(c: np.ndarray, closed: bool) -> np.ndarray:
+    """Long spans: LONG_SPAN times the median chord and their shorter neighbour."""
+    if c.size < 3:
+        return np.zeros(c.size, dtype=bool)
+    left, right = _neighbour_chords(c, closed)
+    return (c >= LONG_SPAN * float(np.median(c))) & (c >= LONG_SPAN * np.minimum(left, right))
+
+
+# Where the allowance's local cubic is evaluated on its chord (fractions of the chord parameter), and
+# the margin on what it finds.
+_SAGITTA_AT = np.linspace(0.0, 1.0, 17)[1:-1]
+SAGITTA_MARGIN = 1.25
+
+
+def _local_sagitta(q: np.ndarray, closed: bool) -> np.ndarray:
+    """Per span: the largest distance from chord k of the cubic through q_k-1 .. q_k+2 (Lagrange, in
+    the chord-length parameter) between q_k and q_k+1; the quadratic through three points on the
+    first and last span of an open path."""
+    m = q.shape[0] - 1
     c = np.linalg.norm(np.diff(q, axis=0), axis=1)
-    return c * c * np.maximum(kappa[:-1], kappa[1:]) / 8.0
-
-
-def _capped(sagitta: np.ndarray, blocked: np.ndarray) -> np.ndarray:
-    return np.where(blocked, 0.0, np.minimum(sagitta, ALLOWANCE_CAP * float(np.median(sagitta))))
+    k = np.arange(m)
+    if closed:                            # rows 0 and m coincide: neighbours wrap past the seam
+        prev, nxt = (k - 1) % m, (k + 2) % m
+        use_prev = use_next = np.ones(m, dtype=bool)
+        c_prev, c_next = c[(k - 1) % m], c[(k + 1) % m]
+    else:
+        prev, nxt = np.maximum(k - 1, 0), np.minimum(k + 2, m)
+        use_prev, use_next = k > 0, k + 1 < m
+        c_prev, c_next = c[np.maximum(k - 1, 0)], c[np.minimum(k + 1, m - 1)]
+    nodes = [(-c_prev, q[prev], use_prev), (np.zeros(m), q[k], np.ones(m, bool)), (c, q[k + 1], np.ones(m, bool)),
+             (c + c_next, q[nxt], use_next)]
+    t = c[:, None] * _SAGITTA_AT[None, :]                                       # (m, s)
+    P = np.zeros(t.shape + (q.shape[1],))
+    for i, (ti, pi, ui) in enumerate(nodes):
+        L = np.ones_like(t)
+        for j, (tj, _, uj) in enumerate(nodes):
+            if j != i:
+                use = ui & uj
+                factor = (t - tj[:, None]) / np.where(ti - tj == 0, 1.0, ti - tj)[:, None]
+                L = np.where(use[:, None], L * factor, L)
+        P += np.where(ui[:, None, None], L[:, :, None] * pi[:, None, :], 0.0)
+    a, b = q[k], q[k + 1]
+    ab = (b - a)[:, None, :]
+    f = np.sum((P - a[:, None, :]) * ab, axis=2) / np.maximum(np.sum(ab * ab, axis=2), 1e-300)
+    off = P - a[:, None, :] - np.clip(f, 0, 1)[:, :, None] * ab
+    return np.sqrt(np.einsum("ksd,ksd->ks", off, off)).max(axis=1)
 
 
 def position_allowance(q: np.ndarray, closed: bool) -> np.ndarray:
     """h_k of every span of the CL points q (M + 1, d), mm: the safety rule's chord allowance."""
-    turn, kappa = turning(q, closed)
+    turn, _ = turning(q, closed)
+    c = np.linalg.norm(np.diff(q, axis=0), axis=1)
     corner = turn > CORNER_ANGLE
-    return _capped(_sagitta(q, kappa), corner[:-1] | corner[1:])
+    h = SAGITTA_MARGIN * _local_sagitta(q, closed) if q.shape[0] >= 3 else np.zeros(c.size)
+    return np.where(corner[:-1] | corner[1:] | _long(c, closed), 0.0, h)
 
 
 def axis_allowance(O: np.ndarray, closed: bool) -> np.ndarray:
@@ -162,8 +218,8 @@ def axis_allowance(O: np.ndarray, closed: bool) -> np.ndarray:
     a small circle through the neighbouring axes leaves the great-circle step."""
     step = vector_angles(O[:-1], O[1:])
     _, k3 = turning(O, closed)  # the circle through three unit vectors; a great circle has k3 = 1
-    geodesic = np.sqrt(np.maximum(k3 * k3 - 1.0, 0.0))
-    return _capped(step * step * np.maximum(geodesic[:-1], geodesic[1:]) / 8.0, step > AXIS_JUMP)
+    geodesic = np.where(_even(step, closed), np.sqrt(np.maximum(k3 * k3 - 1.0, 0.0)), 0.0)
+    return np.where(step > AXIS_JUMP, 0.0, step * step * np.maximum(geodesic[:-1], geodesic[1:]) / 8.0)
 
 
 def _pieces(q: np.ndarray, closed: bool, tol: float) -> np.ndarray:
@@ -171,11 +227,8 @@ def _pieces(q: np.ndarray, closed: bool, tol: float) -> np.ndarray:
     c = np.linalg.norm(np.diff(q, axis=0), axis=1)
     if c.size < 3:
         return np.ones(c.size, dtype=int)
-    left = np.concatenate(([c[-1] if closed else np.inf], c[:-1]))
-    right = np.concatenate((c[1:], [c[0] if closed else np.inf]))
-    long = (c >= LONG_SPAN * float(np.median(c))) & (c >= LONG_SPAN * np.minimum(left, right))
-    turn, kappa = turning(q, closed)
-    straight = c * c * np.maximum(kappa[:-1], kappa[1:]) / 8.0 <= STRAIGHT * tol
+    long = _long(c, closed)
+    straight = position_allowance(q, closed) <= SAGITTA_MARGIN * STRAIGHT * tol
     spacing = np.maximum(float(np.quantile(c, 0.25)), c / MAX_SPAN_SAMPLES)
     pieces = np.ceil(c / spacing - 1e-9).astype(int)
     return np.where((long | straight) & (c >= 2.0 * spacing) & (c >= SAMPLED_SPAN * tol), pieces, 1)

@@ -215,13 +215,15 @@ def _insert_nodes(knots: np.ndarray, degree: int, locations: np.ndarray, count: 
             parts = int(min(np.ceil(violations[j] ** (1.0 / (degree + 1))), MAX_SPLIT, held // (degree + 1)))
             if parts > 2:
                 targets = list(a + (b - a) * np.arange(1, parts) / parts)
+        before = len(inserted)
         for target in targets[: count - len(inserted)]:
             u_hat = _admissible_knot(U, degree, target, u_bar, need_data)
             if u_hat is None:
                 continue
             U = np.insert(U, int(np.searchsorted(U, u_hat, side="right")), u_hat)  # Eq. 3.26
             inserted.append(target)
-        blocked[span] = True
+        if len(inserted) > before:
+            blocked[span] = True
     return U, inserted
 
 
@@ -406,8 +408,12 @@ def _solve(ctx: _Context, knots, u, progress):
     status, message, best, current, iteration = _refine(ctx, knots, u, progress, correct=False)
     if status in (FitStatus.STALLED, FitStatus.MAX_CONTROL_POINTS):
         # Sparse data turning sharply: the chord-length parameters are too far from the curve's
-        # own for a spline to follow. Start again correcting them on every pass (the thesis' loop).
+        # own for a spline to follow. Start again correcting them on every pass (the thesis' loop),
+        # without the smoothing the first attempt raised.
+        fixed_u_scale, ctx.scale = ctx.scale, replace(ctx.scale, smoothing=None)
         retry = _refine(ctx, knots, u, progress, iteration + 1, correct=True)
+        if not (retry[0] is FitStatus.CONVERGED or retry[2].violation < best.violation):
+            ctx.scale = fixed_u_scale
         if retry[0] is FitStatus.CONVERGED or retry[2].violation < best.violation:
             status, message, best, current, iteration = retry
     if status is FitStatus.CONVERGED and ctx.problem.remove_knots and ctx.problem.tol_position is not None:

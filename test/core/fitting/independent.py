@@ -3,11 +3,11 @@ document's knots and control points (weights through homogeneous coordinates), d
 KD-trees; nothing of the fitter's own evaluation, projection or deviation code.
 
 The rule checked (README, "The safety rule"): every point of the curve is within tol + h_k of the
-polyline and every point of the polyline within tol + h_k of the curve, with h_k the sagitta of the
-circle through the neighbouring points over chord k, min(c_k^2 kappa_k / 8, 2 x the median), and
-0 beside a turn of more than 45 deg; every data point within tol of the curve; the tool axis
-between the points within tol_orientation + its own allowance of the program's, great-circle
-interpolated. Distances are measured to dense samples (an overestimate: the check can only be
+polyline and every point of the polyline within tol + h_k of the curve, with h_k 1.25 times the
+largest distance from chord k of the cubic through the four points around it in their chord-length
+parameter (the quadratic through three at the ends of an open path), and 0 on a long span (4 times
+the median chord and its shorter neighbour) and beside a turn of more than 45 deg; every data point within tol of the curve; the tool axis between the points within
+tol_orientation + its own allowance of the program's, great-circle interpolated. Distances are measured to dense samples (an overestimate: the check can only be
 stricter than the rule, by at most half a sample spacing, which it allows).
 """
 from __future__ import annotations
@@ -60,14 +60,44 @@ def _menger(q, closed):
     return kappa, turn
 
 
+def _chords_around(c, closed):
+    before = np.r_[c[-1] if closed else np.inf, c]
+    after = np.r_[c, c[0] if closed else np.inf]
+    return before, after
+
+
+def _sagitta(q, closed):
+    """Per span: the interpolating polynomial of its neighbourhood (solved as a Vandermonde system)
+    against the chord, sampled at 1/16 steps."""
+    m = q.shape[0] - 1
+    c = np.linalg.norm(np.diff(q, axis=0), axis=1)
+    out = np.zeros(m)
+    for k in range(m):
+        if closed:
+            idx = [(k - 1) % m, k, k + 1, (k + 2) % m]
+            t = [-c[(k - 1) % m], 0.0, c[k], c[k] + c[(k + 1) % m]]
+        else:
+            idx = [i for i in (k - 1, k, k + 1, k + 2) if 0 <= i <= m]
+            t = np.r_[0.0, np.cumsum(c[idx[0]:idx[-1]])] - (c[k - 1] if k > 0 else 0.0)
+        coef = np.linalg.solve(np.vander(np.asarray(t, float), len(t)), q[idx])
+        tau = np.linspace(0, c[k], 17)[1:-1]
+        P = np.vander(tau, len(t)) @ coef
+        a, b = q[k], q[k + 1]
+        f = np.clip((P - a) @ (b - a) / max((b - a) @ (b - a), 1e-300), 0, 1)
+        out[k] = np.linalg.norm(P - a - f[:, None] * (b - a), axis=1).max()
+    return out
+
+
 def allowance(q, closed):
     """h_k per span (the rule in the module doc)."""
-    kappa, turn = _menger(q, closed)
+    _, turn = _menger(q, closed)
     c = np.linalg.norm(np.diff(q, axis=0), axis=1)
-    sag = c * c * np.maximum(kappa[:-1], kappa[1:]) / 8
-    h = np.minimum(sag, 2 * np.median(sag))
+    before, after = _chords_around(c, closed)
+    h = 1.25 * _sagitta(q, closed)
+    left, right = before[:-1], after[1:]
+    long = (c >= 4 * np.median(c)) & (c >= 4 * np.minimum(left, right)) if c.size >= 3 else np.zeros(c.size, bool)
     corner = turn > CORNER
-    return np.where(corner[:-1] | corner[1:], 0.0, h)
+    return np.where(corner[:-1] | corner[1:] | long, 0.0, h)
 
 
 def _unit(v):
@@ -77,9 +107,9 @@ def _unit(v):
 def axis_allowance(O, closed):
     step = np.arccos(np.clip(np.einsum("ij,ij->i", O[:-1], O[1:]), -1, 1))
     k3, _ = _menger(O, closed)
-    geo = np.sqrt(np.maximum(k3 * k3 - 1, 0))
-    sag = step * step * np.maximum(geo[:-1], geo[1:]) / 8
-    return np.where(step > AXIS_JUMP, 0.0, np.minimum(sag, 2 * np.median(sag)))
+    before, after = _chords_around(step, closed)
+    geo = np.where(np.maximum(before, after) <= 4 * np.minimum(before, after), np.sqrt(np.maximum(k3 * k3 - 1, 0)), 0)
+    return np.where(step > AXIS_JUMP, 0.0, step * step * np.maximum(geo[:-1], geo[1:]) / 8)
 
 
 def _polyline_samples(q, spacing):
