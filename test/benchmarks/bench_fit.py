@@ -1,24 +1,22 @@
-"""Toolpath fitting benchmark: control points and time at equal tolerance against FITPACK and geomdl,
-and fit time / peak memory for 300, 10k and 100k-point CL files.
+"""Toolpath fitting benchmark: control points against scipy's FITPACK (splprep) given the same job,
+on the dense toolpath 1 and on every file of the CL corpus, and fit time / peak memory at 300, 10k
+and 100k points.
 
-    .venv/bin/python test/benchmarks/bench_fit.py            # everything (~2-4 min on 2 cores)
-    .venv/bin/python test/benchmarks/bench_fit.py --quick    # skip the 100k-point files
+    .venv/bin/python test/benchmarks/bench_fit.py            # everything (~5-10 min on 2 loaded cores)
+    .venv/bin/python test/benchmarks/bench_fit.py --quick    # no 100k-point file, no 50k-point corpus file
 
-Part 1 (toolpath 1, the spiral): every fitter gets the same tool-tip points and the same target,
-e_max = 0.02 mm, measured the same way for all (largest distance of a data point to a dense
-sampling of the fitted curve). Peers, cubic like ours:
-  * scipy FITPACK ``splprep`` (smoothing spline; the smoothing ``s`` is bisected to the largest
-    value meeting e_max, which gives the fewest knots FITPACK reaches for that tolerance);
-  * scipy ``make_splprep`` (the same algorithm, new interface), same search;
-  * geomdl ``fitting.approximate_curve`` (least squares with a fixed count; the smallest count
-    meeting e_max is bisected).
-Times are for one fit at the found setting (best of 3) and, for the peers, the whole search.
+The job: the tool tip within tol_position = 0.02 mm of every CL point and, for 5-axis data, the
+tool axis within tol_orientation = 1 mrad, i.e. the tool-axis point H = 10 mm up the axis within
+H x tol_orientation = 0.01 mm, at the same parameter. FITPACK gets both together: splprep on the
+6-D points [tip, w (tip + H axis)], w = tol_position / (H tol_orientation), so one smoothing
+factor weighs both errors alike; its smoothing factor s is scanned over four decades (the knot count
+is not monotone in s) and the fewest knots whose fit meets both at its own parameters count; a file
+where no s meets the job is marked 'misses' and left out of the ratios. Ours: read_cl +
+fit_toolpath with the default options, which also hold the curve to the polyline between the
+points (FITPACK checks nothing there; the 'between' column is ours, both ways).
 
-Part 2: CL files written as CSV and fitted by ``read_cl`` + ``fit_toolpath`` in a fresh
-process each (peak RSS from getrusage): toolpath 1 sampled at 300 / 10k / 100k points
-(orientation, thesis settings) and the spiral's tool tip continued at 50 points per turn (2 to
-2000 turns, positions only, quintic). Targets: toolpath 1 under 1 s; 100k points under 60 s
-and 2 GB. Peer in the same run: FITPACK splprep on the same points at the same e_max.
+Targets: dense toolpath 1 (10 000 points) within 1.2 x FITPACK's control points (FITPACK: 16 for
+the job, 12 for the tip alone); 10k points in under 5 s; 100k points in under 60 s and 2 GB.
 """
 from __future__ import annotations
 
@@ -30,207 +28,172 @@ import subprocess
 import sys
 import tempfile
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
-from scipy.interpolate import make_splprep, splev, splprep
+from scipy.interpolate import splev, splprep
 from scipy.spatial import cKDTree
 
-E_MAX = 0.02
-DENSE = 200_001
+ROOT = Path(__file__).resolve().parents[2]
+CORPUS = ROOT / "test" / "data" / "cl"
+TOL, TOL_O, H = 0.02, 1e-3, 10.0
 
 
-def max_error(points: np.ndarray, sample) -> float:
-    """Largest distance of a data point to a dense sampling of the curve, mm."""
-    C = sample(np.linspace(0.0, 1.0, DENSE))
-    return float(cKDTree(C).query(points)[0].max())
+# -- the peer ---------------------------------------------------------------------------------------
+def _fitpack_errors(tck, u, q, O):
+    C = np.array(splev(u, tck)).T
+    tip = np.linalg.norm(C[:, :3] - q, axis=1).max()
+    if O is None:
+        # the tip alone: the distance to the curve, as a dense sampling measures it
+        dense = np.array(splev(np.linspace(0, 1, max(200_001, 20 * q.shape[0])), tck)).T
+        return cKDTree(dense).query(q)[0].max(), 0.0
+    axis = C[:, 3:] / (TOL / (H * TOL_O)) - C[:, :3]
+    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+    return tip, float(np.arccos(np.clip(np.sum(axis * O, axis=1), -1, 1)).max())
 
 
-def best_time(fn, repeat: int = 3) -> float:
-    best = np.inf
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
-    return best
+SCAN = 33  # values of s, log-spaced over m tol^2 x [1e-4, 10]
 
 
-# -- peers ----------------------------------------------------------------------------------------
-def fitpack(points: np.ndarray, maker: str = "splprep"):
-    """Largest smoothing s meeting E_MAX (bisection on log s): (n coefficients, error, fit time, search time).
-
-    If even the smallest s of the bracket misses E_MAX, that fit is returned (its error > E_MAX shows it).
-    """
-    m = points.shape[0]
+def fitpack(q: np.ndarray, O: np.ndarray | None):
+    """(coefficients or 0 when no s meets the job, fit seconds at the best s, search seconds)."""
+    X = q if O is None else np.hstack([q, (TOL / (H * TOL_O)) * (q + H * O)])
+    m = X.shape[0]
 
     def fit(s):
-        if maker == "splprep":
-            tck, _ = splprep(points.T, s=s, k=3, nest=m + 4)
-            return tck, (lambda u: np.array(splev(u, tck)).T), len(tck[0]) - 4
-        spl, _ = make_splprep(points.T, s=s, k=3)
-        return spl, (lambda u: spl(u).T), spl.c.shape[-1] if spl.c.shape[0] == 3 else spl.c.shape[0]
+        with warnings.catch_warnings():  # FITPACK's own "s too small" notes, at the small end of the scan
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return splprep(X.T, s=s, k=3, nest=m + 4, quiet=1)
 
     start = time.perf_counter()
-    # s is a bound on the sum of squared residuals: the answer lies near m e_max^2 / (a few).
-    # Far below, FITPACK places thousands of knots and slows down; far above, the spline is a line.
-    lo, hi = np.log10(m * E_MAX**2 * 1e-4), np.log10(m * E_MAX**2 * 10)
-    best = fit(10.0**lo)
-    if max_error(points, best[1]) > E_MAX:
-        # FITPACK cannot reach e_max here at all (seen on the 200-turn spiral): report its best.
-        return best[2], max_error(points, best[1]), best_time(lambda: fit(10.0**lo), repeat=1), \
-            time.perf_counter() - start
-    for _ in range(16):
-        mid = 0.5 * (lo + hi)
-        candidate = fit(10.0**mid)
-        if max_error(points, candidate[1]) <= E_MAX:
-            lo, best = mid, candidate
-        else:
-            hi = mid
+    best = None
+    for s in np.logspace(np.log10(m * TOL**2 * 1e-4), np.log10(m * TOL**2 * 10), SCAN):
+        tck, u = fit(s)
+        n = len(tck[0]) - 4
+        tip, angle = _fitpack_errors(tck, u, q, O)
+        if tip <= TOL and angle <= TOL_O and (best is None or n < best[0]):
+            best = (n, s)
     search = time.perf_counter() - start
-    s = 10.0**lo
-    return best[2], max_error(points, best[1]), best_time(lambda: fit(s)), search
+    if best is None:
+        return 0, float("nan"), search
+    t = time.perf_counter()
+    fit(best[1])
+    return best[0], time.perf_counter() - t, search
 
 
-def geomdl_fit(points: np.ndarray):
-    """Smallest control-point count meeting E_MAX by bisection: (count, error, fit time, search time)."""
-    from geomdl import fitting
-
-    pts = points.tolist()
-
-    def fit(n):
-        curve = fitting.approximate_curve(pts, 3, ctrlpts_size=n)
-        return curve, (lambda u: np.array(curve.evaluate_list(u.tolist())))
-
-    def error(n):
-        curve = fitting.approximate_curve(pts, 3, ctrlpts_size=n)
-        curve.sample_size = 20001  # geomdl evaluates in Python: a coarser sampling, still << E_MAX
-        return float(cKDTree(np.array(curve.evalpts)).query(points)[0].max())
-
+# -- ours, in a fresh process (peak RSS) ----------------------------------------------------------------
+def child(path: str) -> None:
     start = time.perf_counter()
-    lo, hi = 4, points.shape[0]
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if error(mid) <= E_MAX:
-            hi = mid
-        else:
-            lo = mid + 1
-    search = time.perf_counter() - start
-    return lo, error(lo), best_time(lambda: fit(lo), repeat=1), search
-
-
-def ours(points: np.ndarray, **options):
-    from nurbs_cnc.core.fitting import fit_toolpath
-
-    kwargs = dict(degree=3, tol_position=E_MAX, tol_chord=None, **options)
-    result = fit_toolpath(points, **kwargs)
-    seconds = best_time(lambda: fit_toolpath(points, **kwargs))
-    return result.report.control_points, max_error(points, result.tool_tip), seconds, result.ok
-
-
-def part1() -> None:
-    from nurbs_cnc.examples import spiral, toolpath1
-
-    print("Part 1: control points and time at e_max = 0.02 mm (cubic; error = max distance to a dense sampling)")
-    header = (f"  {'case':<10} {'fitter':<34} {'ctrl pts':>8} {'max err mm':>11} {'fit s':>8} {'search s':>9} "
-              f"{'time ratio':>10}")
-    print(header)
-    for name, module, alpha in (("toolpath1", toolpath1, 1e-8), ("spiral", spiral, 0.0)):
-        q = module.cl_data().positions
-        rows = []
-        n, e, t, ok = ours(q, gamma=1.0, beta=1e3, alpha=alpha)
-        rows.append((f"nurbs_cnc (b=1e3, a={alpha:g})", n, e, t, None))
-        n, e, t, ok = ours(q, gamma=1.0, beta=0.0, alpha=0.0)
-        rows.append(("nurbs_cnc (least squares)", n, e, t, None))
-        # The loop only adds control points; from the fewest it can hold, it shows its own count.
-        n, e, t, ok = ours(q, gamma=1.0, beta=0.0, alpha=0.0, initial_control_points=4)
-        rows.append(("nurbs_cnc (least squares, from 4)", n, e, t, None))
-        reference = rows[0][3]
-        for label, fn in (("scipy FITPACK splprep", lambda: fitpack(q, "splprep")),
-                          ("scipy make_splprep", lambda: fitpack(q, "make_splprep")),
-                          ("geomdl approximate_curve", lambda: geomdl_fit(q))):
-            n, e, t, search = fn()
-            rows.append((label, n, e, t, search))
-        for label, n, e, t, search in rows:
-            ratio = t / reference
-            print(f"  {name:<10} {label:<34} {n:>8d} {e:>11.5f} {t:>8.4f} "
-                  f"{'' if search is None else f'{search:.2f}':>9} {ratio:>10.2f}")
-    print("  (time ratio: fit time / nurbs_cnc's thesis-weighted fit time)")
-
-
-# -- part 2: files ------------------------------------------------------------------------------------
-def _write_cases(directory: Path, quick: bool) -> list[tuple[str, Path, dict]]:
-    from nurbs_cnc.examples import spiral, toolpath1
-    from nurbs_cnc.io.cl_files import CLData, format_csv
-
-    sizes = (300, 10_000) if quick else (300, 10_000, 100_000)
-    cases = []
-    for n in sizes:
-        path = directory / f"toolpath1_{n}.csv"
-        path.write_text(format_csv(toolpath1.cl_data(n)))
-        cases.append((f"toolpath1, {n} pts", path, dict(toolpath1.FIT)))
-    for n in sizes:
-        u = np.linspace(0.0, 2 * np.pi * n / 50, n)
-        path = directory / f"spiral_{n}.csv"
-        path.write_text(format_csv(CLData(positions=spiral.tool_tip(u))))
-        cases.append((f"spiral, {n} pts ({n // 50} turns)", path, dict(degree=5, beta=1e3, alpha=0.0,
-                                                                        tol_position=E_MAX, tol_chord=None)))
-    return cases
-
-
-def child(path: str, options: str) -> None:
-    """One fit in this process: print time, result and peak RSS as JSON."""
-    start = time.perf_counter()
-    from nurbs_cnc.core.fitting import fit_toolpath
+    from nurbs_cnc.core.fitting import FitOptions, fit_toolpath
     from nurbs_cnc.io.cl_files import read_cl
 
     imported = time.perf_counter()
     cl = read_cl(path)
     read = time.perf_counter()
-    result = fit_toolpath(cl, **json.loads(options))
+    result = fit_toolpath(cl, FitOptions())
     done = time.perf_counter()
     r = result.report
     print(json.dumps({"import_s": imported - start, "read_s": read - imported, "fit_s": done - read,
                       "status": r.status, "control_points": r.control_points, "passes": len(r.history),
                       "max_error": r.max_error, "max_orientation_error": r.max_orientation_error,
+                      "between": None if r.max_deviation is None else max(r.max_deviation, r.max_polyline_deviation),
+                      "points": cl.n_points,
                       "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}))
 
 
-def part2(quick: bool) -> None:
-    print("\nPart 2: CL file -> fit, one fresh process per file (peak RSS includes numpy/scipy, ~90 MB)")
-    print(f"  {'file':<30} {'read s':>7} {'fit s':>8} {'status':>10} {'ctrl pts':>8} {'passes':>6} "
-          f"{'max err':>8} {'peak MB':>8} {'splprep s':>10} {'its ctrl':>8} {'ratio':>6}")
-    with tempfile.TemporaryDirectory() as tmp:
-        for label, path, options in _write_cases(Path(tmp), quick):
-            out = subprocess.run([sys.executable, __file__, "--child", str(path), json.dumps(options)],
-                                 capture_output=True, text=True, check=True, env=dict(os.environ))
-            row = json.loads(out.stdout.strip().splitlines()[-1])
-            from nurbs_cnc.io.cl_files import read_cl
+def ours(path: Path) -> dict:
+    out = subprocess.run([sys.executable, __file__, "--child", str(path)], capture_output=True, text=True,
+                         check=True, env=dict(os.environ))
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
-            q = read_cl(path).positions
-            peer = ""
-            if q.shape[0] <= 10_000:
-                n, e, t, _ = fitpack(q, "splprep")
-                peer = f"{t:>10.3f} {n:>8d} {row['fit_s'] / t:>6.2f}"
-                if e > E_MAX:
-                    peer += f"  (splprep misses e_max: {e:.3f} mm)"
-            print(f"  {label:<30} {row['read_s']:>7.3f} {row['fit_s']:>8.3f} {row['status']:>10} "
-                  f"{row['control_points']:>8d} {row['passes']:>6d} {row['max_error']:>8.4f} "
-                  f"{row['peak_rss_mb']:>8.0f} {peer}", flush=True)
-    print("  targets: toolpath 1 (300 pts) < 1 s; 100k points < 60 s and < 2048 MB; ratio = our fit s / splprep fit s")
+
+def _row(label, row, peer, width=34):
+    n_fp, t_fp, search = peer
+    ratio = f"{row['control_points'] / n_fp:6.2f}" if n_fp else "      "
+    between = "-" if row["between"] is None else f"{row['between']:.4f}"
+    fp = f"{n_fp:>7d}" if n_fp else ("misses" if search == search else "     -")
+    print(f"  {label:<{width}} {row['points']:>7d} {row['status']:>13} {row['control_points']:>6d} {fp:>7} "
+          f"{ratio} {row['max_error']:>8.4f} {between:>8} {row['fit_s']:>7.2f} {t_fp:>8.3f} {search:>8.2f} "
+          f"{row['peak_rss_mb']:>7.0f}", flush=True)
+
+
+HEADER = (f"  {'file':<34} {'points':>7} {'status':>13} {'ours':>6} {'FITPACK':>7} {'ratio':>6} {'err mm':>8} "
+          f"{'between':>8} {'fit s':>7} {'FP fit s':>8} {'FP srch':>8} {'peak MB':>7}")
+
+
+def dense_toolpath1(tmp: Path) -> None:
+    from nurbs_cnc.examples import toolpath1
+    from nurbs_cnc.io.cl_files import format_csv
+
+    print("Part 1: dense toolpath 1 (10 000 points), the joint job and the tip alone")
+    print(HEADER)
+    cl = toolpath1.cl_data(10_000)
+    path = tmp / "toolpath1_10000.csv"
+    path.write_text(format_csv(cl))
+    row = ours(path)
+    _row("toolpath1, tip + tool axis", row, fitpack(cl.positions, cl.tool_axes))
+    tip = tmp / "toolpath1_10000_tip.csv"
+    tip.write_text(format_csv(type(cl)(positions=cl.positions)))
+    _row("toolpath1, tip alone", ours(tip), fitpack(cl.positions, None))
+    print("  target: ours <= 1.2 x FITPACK's on the joint job")
+
+
+def corpus(quick: bool) -> None:
+    from nurbs_cnc.io.cl_files import read_cl
+
+    sys.path.insert(0, str(CORPUS))
+    from make_corpus import CASES
+
+    print("\nPart 2: the CL corpus (test/data/cl), default options; FITPACK on the same job")
+    print(HEADER)
+    ratios = []
+    for case in CASES:
+        path = CORPUS / case.name
+        cl = read_cl(path)
+        if quick and cl.n_points > 20_000:
+            continue
+        row = ours(path)
+        peer = fitpack(cl.positions, cl.tool_axes)
+        _row(case.name, row, peer)
+        if row["status"] == "converged" and peer[0]:
+            ratios.append(row["control_points"] / peer[0])
+    print(f"  control points / FITPACK's over the converged files: median {np.median(ratios):.2f}, "
+          f"max {np.max(ratios):.2f} (sharp_corner_pocket is expected to fail: a genuine corner)")
+
+
+def sizes(tmp: Path, quick: bool) -> None:
+    from nurbs_cnc.examples import toolpath1
+    from nurbs_cnc.io.cl_files import format_csv
+
+    print("\nPart 3: time and peak memory, toolpath 1 (tip + tool axis) at 300, 10k and 100k points")
+    print(HEADER)
+    for n in (300, 10_000) if quick else (300, 10_000, 100_000):
+        cl = toolpath1.cl_data(n)
+        path = tmp / f"toolpath1_{n}.csv"
+        path.write_text(format_csv(cl))
+        row = ours(path)
+        peer = fitpack(cl.positions, cl.tool_axes) if n <= 10_000 else (0, float("nan"), float("nan"))
+        _row(f"toolpath1, {n} pts", row, peer)
+    print("  targets: 10k points < 5 s; 100k points < 60 s and < 2048 MB (peak RSS includes numpy/scipy, "
+          "~90 MB); FITPACK's search on 100k points is skipped (minutes)")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="skip the 100k-point files")
-    parser.add_argument("--child", nargs=2, metavar=("FILE", "OPTIONS"), help=argparse.SUPPRESS)
+    parser.add_argument("--quick", action="store_true", help="no 100k-point file, no 50k-point corpus file")
+    parser.add_argument("--child", metavar="FILE", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
-        child(*args.child)
+        child(args.child)
         return
-    print(f"numpy {np.__version__}, scipy {__import__('scipy').__version__}, "
-          f"geomdl {__import__('geomdl').__version__}, {os.cpu_count()} CPUs, load {os.getloadavg()[0]:.1f}")
-    part1()
-    part2(args.quick)
+    import scipy
+
+    print(f"numpy {np.__version__}, scipy {scipy.__version__}, {os.cpu_count()} CPUs, load {os.getloadavg()[0]:.1f}")
+    with tempfile.TemporaryDirectory() as tmp:
+        dense_toolpath1(Path(tmp))
+        corpus(args.quick)
+        sizes(Path(tmp), args.quick)
 
 
 if __name__ == "__main__":
