@@ -150,21 +150,20 @@ def test_fit_constraints_from_parameters(tmp_path):
     assert abs(tangent[0]) < 1e-9 * np.linalg.norm(tangent)                 # tangent:44:0,1,0 (the pivot)
 
 
-def test_a_cl_example_is_fitted_with_its_own_settings_unless_a_parameter_says_otherwise(tmp_path):
-    """``program: fan`` (the CL example) fits as ``simulate fan`` does, with the settings the
-    example ships (quintic, alpha 1e-13: the default 1e-8 cannot hold its turns); a fit
-    parameter the user sets, even to its default value, overrides that one setting."""
-    from nurbs_cnc.examples import fan_toolpath
+def test_a_cl_example_is_fitted_with_the_node_parameters_like_any_cl_file(tmp_path):
+    """``program: fan`` (the CL example) fits as ``nurbs-cnc fit`` and ``simulate`` fit it: with the
+    node's fit parameters, whose defaults are FitOptions' (the committed ``fan_fit``); a parameter
+    set at launch changes that fit. No example ships settings of its own any more."""
+    from nurbs_cnc.examples import fan_fit
 
-    shipped = fan_toolpath.document()
+    shipped = fan_fit.document()
     for response in _fit_with(tmp_path, "own", "fan"):
         assert response["success"], response["message"]
         report = json.loads(response["message"])
-        assert (report["degree"], report["control_points"]) == (5, shipped.spline().tool_tip.n_control_points)
-        assert abs(report["length_mm"] - shipped.length) < 1e-9
+        assert (report["degree"], report["control_points"]) == (3, shipped.spline().tool_tip.n_control_points)
+        assert abs(report["length_mm"] - shipped.length) < 1e-6
     looser, _ = _fit_with(tmp_path, "looser", "fan", "tol_position:=0.1")
     assert looser["success"], looser["message"]
-    report = json.loads(looser["message"])
-    assert report["degree"] == 5 and report["control_points"] < shipped.spline().tool_tip.n_control_points
-    default_alpha, _ = _fit_with(tmp_path, "alpha", "fan", "alpha:=1e-8")     # the default, set on purpose
-    assert not default_alpha["success"] and "alpha = 1e-08" in default_alpha["message"]
+    assert json.loads(looser["message"])["control_points"] < shipped.spline().tool_tip.n_control_points
+    quintic, _ = _fit_with(tmp_path, "quintic", "fan", "degree:=5")
+    assert quintic["success"] and json.loads(quintic["message"])["degree"] == 5
