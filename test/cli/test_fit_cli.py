@@ -128,3 +128,25 @@ def test_constraints_and_end_tangent_hold_in_the_written_toolpath(tmp_path):
     ub = np.r_[0.0, np.cumsum(chords)] / chords.sum()
     expected = [np.polyval(np.polyder(np.polyfit(ub[-7:], q[-7:, i], 3)), 1.0) for i in range(3)]
     np.testing.assert_allclose(curve(np.array([1.0]), 1)[0], expected, rtol=1e-9, atol=1e-9)
+
+
+def test_keep_best_writes_a_fit_that_simulate_refuses(tmp_path, toolpath1_csv, capsys):
+    """A best fit is for inspection: its report says it missed, and the run commands refuse it."""
+    out = tmp_path / "best.json"
+    assert main(["fit", str(toolpath1_csv), "-o", str(out), "--tol-position", "1e-5", "--max-control-points",
+                 "18", "--keep-best"]) == 1
+    err = capsys.readouterr().err
+    assert "the fit is not runnable (max_control_points)" in err
+    assert main(["simulate", str(out), "--machine", "five_axis_trt", "-o", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "did not meet its tolerances (status max_control_points" in err and "refit the CL data" in err
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_feed_correction_too_tight_for_the_table_keeps_the_fit_and_says_so(tmp_path, toolpath1_csv, capsys):
+    out = tmp_path / "tp1.json"
+    assert main(["fit", str(toolpath1_csv), "-o", str(out), "--arc-eps", "1e-4", "--fcp-eps", "1e-16"]) == 0
+    err = capsys.readouterr().err
+    assert "--fcp-eps 1e-16 is too tight for this curve's (u, s) table" in err and "--arc-eps" in err
+    used = ToolpathDocument.from_file(out).feed_correction["eps_mse"]
+    assert 1e-16 < used <= 1e-6 and f"fitted at {used:g}" in err

@@ -44,10 +44,11 @@ def run(args) -> int:
     from nurbs_cnc.io.feed_document import FeedDocument
     from nurbs_cnc.io.toolpath_document import ToolpathDocument
     from nurbs_cnc.pipeline.config import run_setting
+    from nurbs_cnc.pipeline.inputs import check_runnable
 
     settings = [run_setting(name) for name in SETTINGS] + [TS]
     given = {name: run_setting(name).default for name in SETTINGS} | values(args, settings, "schedule")
-    document = ToolpathDocument.from_file(args.toolpath)
+    document = check_runnable(ToolpathDocument.from_file(args.toolpath), str(args.toolpath))
     machine = load_machine(given["machine"])
     limits = FeedLimits.for_machine(machine, v_max=given["v_max"], a_max=given["a_max"], j_max=given["j_max"],
                                     chord_error=given["chord_error"], k_star=given["k_star"],
