@@ -44,7 +44,7 @@ from nurbs_cnc.core.geometry.basis import distinct_knots
 from nurbs_cnc.core.geometry.double_spline import DoubleSpline
 from nurbs_cnc.core.geometry.nurbs import NurbsCurve
 from nurbs_cnc.core.interpolation.fcp import FeedCorrectionPolynomial
-from nurbs_cnc.core.interpolation.fcp_fit import fit_feed_correction, tightest_feed_correction
+from nurbs_cnc.core.interpolation.fcp_fit import MIN_SEGMENT_POINTS, fit_feed_correction, tightest_feed_correction
 from nurbs_cnc.io.json_files import first_nonfinite, load_json, read_document, write_text_atomic
 
 __all__ = ["DEFAULT_ARC_EPS", "FORMAT", "VERSION", "UNITS", "ToolpathDocument", "attach_feed_correction", "from_fit"]
@@ -346,6 +346,12 @@ def attach_feed_correction(document: ToolpathDocument, eps_mse: float = 1e-12, *
     if document.arc_length is None:
         raise InputError("the toolpath document has no arc_length table (u_i, s_i) to fit the feed correction "
                          "polynomial to; add it first (ToolpathDocument.with_arc_length(eps))")
-    fit = tightest_feed_correction if loosen else fit_feed_correction
-    fcp = fit(document.spline().tool_tip, document.arc_length, eps_mse)
-    return dataclasses.replace(document, feed_correction=fcp.to_dict())
+    curve = document.spline().tool_tip
+    if not loosen:
+        fcp = fit_feed_correction(curve, document.arc_length, eps_mse)
+        return dataclasses.replace(document, feed_correction=fcp.to_dict())
+    table = document.arc_length
+    if table.u.size < MIN_SEGMENT_POINTS:  # a straight line: too few breakpoints to fit a segment to
+        table = arc_length(curve, table.eps, min_points=2 * MIN_SEGMENT_POINTS)
+    fcp = tightest_feed_correction(curve, table, eps_mse)
+    return dataclasses.replace(document, arc_length=table, feed_correction=fcp.to_dict())

@@ -115,7 +115,7 @@ def prepare_program(toolpath: ToolpathDocument, config: RunConfig, profile: Feed
     if not isinstance(toolpath, ToolpathDocument):
         raise InputError(f"prepare_program needs a ToolpathDocument, got {type(toolpath).__name__}")
     machine = load_machine(config.machine, reuse=machine)
-    doc = prepare_toolpath(toolpath, config.eps_mse)
+    doc = prepare_toolpath(toolpath, config.eps_mse, loosen=True)
     fcp = feed_correction_of(doc)
     if profile is None:
         result = schedule_feed(doc, machine, config)

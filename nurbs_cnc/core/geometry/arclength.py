@@ -316,16 +316,24 @@ class ArcLengthTable:
 
 
 def arc_length(curve: NurbsCurve, eps: float = 1e-8, *, use_knots: bool = True,
-               max_tiers: int = DEFAULT_MAX_TIERS) -> ArcLengthTable:
+               max_tiers: int = DEFAULT_MAX_TIERS, min_points: int = 0) -> ArcLengthTable:
     """Arc length S = int |C'(u)| du over the domain (Eq. 3.71) by adaptive Simpson 3/8.
 
     ``use_knots=True`` integrates every non-empty knot span as its own interval (Eq. 3.72, the
     method of Sec. 3.5); ``False`` starts from the single interval [u_0, u_m] (Table 3.1 "without
     knot consideration"), which can miss features confined to narrow spans at loose eps.
+    ``min_points``: a table with fewer points (a straight line converges at once) is recomputed with
+    that many evenly spaced breakpoints added, for what is fitted to the table (Sec. 4.2.2).
     """
     u0, um = curve.domain
-    result = adaptive_simpson38(lambda x: parametric_speed(curve, x), u0, um, eps,
-                                breakpoints=curve.breakpoints() if use_knots else None,
+    breakpoints = curve.breakpoints() if use_knots else None
+    result = adaptive_simpson38(lambda x: parametric_speed(curve, x), u0, um, eps, breakpoints=breakpoints,
                                 max_tiers=max_tiers)
-    return ArcLengthTable(eps=result.eps, u=result.u, s=result.cumulative, span_u=result.breakpoints,
-                          span_s=result.breakpoint_values, evaluations=result.evaluations)
+    span_u, span_s = result.breakpoints, result.breakpoint_values
+    if result.u.size < min_points:
+        extra = np.linspace(u0, um, int(min_points))
+        result = adaptive_simpson38(lambda x: parametric_speed(curve, x), u0, um, eps,
+                                    breakpoints=np.unique(np.concatenate([span_u, extra])), max_tiers=max_tiers)
+        span_s = np.interp(span_u, result.breakpoints, result.breakpoint_values)  # span_u are among them
+    return ArcLengthTable(eps=result.eps, u=result.u, s=result.cumulative, span_u=span_u, span_s=span_s,
+                          evaluations=result.evaluations)

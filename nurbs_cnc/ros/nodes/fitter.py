@@ -96,7 +96,7 @@ class FitterNode(Node):
             raise NurbsCncError("parameter 'program' is empty: set it to a CL file, toolpath JSON or example name")
         eps = self.get_parameter("eps_mse").value
         document = load_toolpath(program, fcp_eps=eps, machine=self.machine, options=self._options())
-        return prepare_toolpath(document, eps)
+        return prepare_toolpath(document, eps, loosen=True)
 
     def _publish(self, document) -> dict:
         self.toolpath_pub.publish(String(data=document.to_json()))
@@ -147,7 +147,7 @@ class FitterNode(Node):
             axes = np.array([a for _, a in poses])
             eps = self.get_parameter("eps_mse").value
             document = prepare_toolpath(
-                fit_cl((positions, axes), fcp_eps=eps, source="cl_path", options=self._options()), eps)
+                fit_cl((positions, axes), fcp_eps=eps, source="cl_path", options=self._options()), eps, loosen=True)
             self._publish(document)
         except (NurbsCncError, ValueError) as error:
             self.diagnostics.publish(ERROR, "cl_path", f"fit of the in-band CL path failed: {error}")
