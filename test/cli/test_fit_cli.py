@@ -152,11 +152,12 @@ def test_a_feed_correction_too_tight_for_the_table_keeps_the_fit_and_says_so(tmp
     assert 1e-16 < used <= 1e-6 and f"fitted at {used:g}" in err
 
 
-def test_a_straight_g1_line_fits_with_its_feed_correction(tmp_path):
-    """Six collinear G1 points (A0 C0): a straight toolpath, and a feed correction polynomial for it
-    although the line's arc-length table converges with 3 points (it is resampled for the fit)."""
-    src = tmp_path / "line.nc"
-    src.write_text("G21 G90\n" + "".join(f"G1 X{10 * k} Y0 Z5 A0 C0\n" for k in range(6)) + "M30\n")
+def test_a_straight_line_fits_with_its_feed_correction(tmp_path):
+    """Six collinear CL points with a constant tool axis: a straight toolpath, and a feed correction
+    polynomial for it although the line's arc-length table converges with 3 points (it is
+    resampled for the fit)."""
+    src = tmp_path / "line.csv"
+    src.write_text("x,y,z,i,j,k\n" + "".join(f"{10 * k},0,5,0,0,1\n" for k in range(6)))
     out = tmp_path / "line.json"
     assert main(["fit", str(src), "-o", str(out), "--quiet"]) == 0
     document = ToolpathDocument.from_file(out)
