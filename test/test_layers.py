@@ -20,9 +20,9 @@ LEVEL = {"core": 0, "io": 1, "bag": 2, "examples": 2, "pipeline": 3, "analysis":
 ROS_TOP = ("rclpy", "rosidl_", "rmw", "rcl_", "rcutils", "launch")
 ROS_SUFFIX = ("_msgs", "_srvs", "_interfaces")
 RCLPY_INTERNALS = "nurbs_cnc/ros/rclpy_private.py"
-# Private rclpy names another branch removes (issue 12: the fitter's launch-time overrides);
-# the test fails once they are gone, so that this list shrinks with them.
-ELSEWHERE = {"nurbs_cnc/ros/nodes/fitter.py": {"_parameter_overrides"}}
+# Private rclpy names used outside rclpy_private.py: none (the fitter's launch-time override logic
+# went with the examples' own fit settings, issue 13).
+ELSEWHERE = {}
 
 
 def _modules() -> list[Path]:

@@ -12,7 +12,7 @@ from independent import allowance, check
 
 from nurbs_cnc.core.fitting import FitOptions, FitStatus, fit_toolpath
 from nurbs_cnc.io.cl_files import read_cl
-from nurbs_cnc.io.toolpath_document import ToolpathDocument
+from nurbs_cnc.io.toolpath_document import ToolpathDocument, from_fit
 
 CORPUS = Path(__file__).resolve().parents[2] / "data" / "cl"
 sys.path.insert(0, str(CORPUS))
@@ -31,7 +31,7 @@ def test_corpus_file_fits_with_the_defaults_and_holds_the_rule(case, tmp_path):
     if cl.tool_axes is not None:
         assert r.max_orientation_error <= TOL_O
     path = tmp_path / "fit.json"
-    result.to_document(arc_eps=1e-9).to_file(path)            # what a user gets, read back
+    from_fit(result, arc_eps=1e-9).to_file(path)            # what a user gets, read back
     measured = check(ToolpathDocument.from_file(path), cl.positions, cl.tool_axes, tol=TOL, tol_orientation=TOL_O)
     assert measured.point_error <= TOL + 1e-4
     assert measured.worst_ratio <= 1.0, measured
@@ -100,6 +100,6 @@ def test_random_smooth_curves_with_noise_fit_with_the_defaults_within_the_rule(s
     q = q[np.r_[True, chords > 1e-6]]
     result = fit_toolpath(q, FitOptions())
     assert result.ok, result.report.message
-    measured = check(result.to_document(arc_eps=1e-9), q, tol=TOL, closed=False)
+    measured = check(from_fit(result, arc_eps=1e-9), q, tol=TOL, closed=False)
     assert measured.point_error <= TOL + 1e-4
     assert measured.worst_ratio <= 1.0, (seed, measured, float(allowance(q, False).max()))
