@@ -10,6 +10,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -109,12 +110,17 @@ def test_a_node_runs_from_the_install_space_and_stops_on_sigint(workspace):
     executable = workspace / "install" / "nurbs_cnc" / "lib" / "nurbs_cnc" / "fitter"
     node = _sourced(workspace, f"exec {shlex.quote(str(executable))} --ros-args -r __ns:=/cnc", background=True,
                     cwd=workspace)
+    lines: list[str] = []
+    reader = threading.Thread(target=lambda: lines.extend(node.stdout), daemon=True)
+    reader.start()
     client = _Client(int(os.environ["ROS_DOMAIN_ID"]))
     try:
         deadline = time.monotonic() + 60.0
-        while "fitter" not in client.node_names():
-            assert node.poll() is None, node.stdout.read()
-            assert time.monotonic() < deadline, "the installed fitter did not join the graph"
+        # in the graph and past its start-up (the machine loaded, "spinning" logged): on a loaded
+        # machine the node joins the graph seconds before it spins
+        while "fitter" not in client.node_names() or not any("spinning" in line for line in list(lines)):
+            assert node.poll() is None, "".join(lines)
+            assert time.monotonic() < deadline, "the installed fitter did not start spinning: " + "".join(lines)
             client.spin(0.1)
         os.killpg(node.pid, signal.SIGINT)
         code = node.wait(timeout=30)
@@ -123,6 +129,7 @@ def test_a_node_runs_from_the_install_space_and_stops_on_sigint(workspace):
         if node.poll() is None:
             os.killpg(node.pid, signal.SIGKILL)
             node.wait()
-    output = node.stdout.read()
+    reader.join(timeout=10)
+    output = "".join(lines)
     assert code == 0, output
     assert "spinning" in output, output

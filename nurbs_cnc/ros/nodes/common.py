@@ -68,6 +68,9 @@ def node_main(factory, argv=None) -> int:
         print(f"{name}: error: {error}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
+    except KeyboardInterrupt:                       # Ctrl-C while starting (loading the machine) is a normal stop
+        rclpy.try_shutdown()
+        return 0
     kind = resolve(node.get_parameter("executor").value if node.has_parameter("executor") else "auto")
     # rclpy's first log call scans every loaded module (inspect.getmodule, ~30 ms); done here it
     # does not fall into a run's first second
