@@ -7,7 +7,8 @@ Configurations: separate processes, one process (``--single-process``), and the 
 (separate processes recording a bag), each with the executors named (``auto`` is rclpy's
 EventsExecutor, ``single`` its SingleThreadedExecutor); best of ``--repeat``
 runs, taken round-robin (every configuration once per round) so that the shared machine's
-changing load hits all of them alike. Targets (issue 7): RTF >= 1.0 separate, >= 3.0 in one process. The peer, measured in the
+changing load hits all of them alike. Targets (issue 16): graph >= 0.8x its floor; RTF >= 2.5 separate, >= 8 in one
+process, >= 2.0 for the demo's configuration. The peer, measured in the
 same run, is the offline lockstep (the same servo and plant stages without ROS).
 
 For the best run of each configuration it prints the CPU per simulated step of every process
@@ -20,6 +21,14 @@ by the callbacks.
 Then the demo's configuration once more with ``record_answers=False``: the bag without the
 servos' axis_effort answers (5 of the 8 messages per step the recorder receives; the efforts
 are in the joint states).
+
+The floor (issue 16), in the same rounds: the bare lockstep exchange of the graph's processes,
+message types, QoS, executor and DDS profile with no computation (lockstep_floor.py: a plant
+publishing joint_states, five servos answering axis_effort), printed with its CPU and context
+switches per step and each graph configuration's ratio to it; ``--floor-levers`` adds the
+floor's variants (UDP-only profile, SingleThreadedExecutor, asynchronous publication, data
+sharing) to the rounds. The machine's 1-minute load average is printed beside every figure:
+on 2 shared cores the figures move with it, so compare within one run only.
 """
 from __future__ import annotations
 
@@ -29,6 +38,8 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+
+from lockstep_floor import run_floor
 
 from nurbs_cnc.resources import config_path
 from nurbs_cnc.ros import environment
@@ -109,13 +120,37 @@ def _split(values: dict, steps: int) -> tuple[float, float]:
     return critical / steps, (sum(values.values()) - critical) / steps
 
 
-def report(label: str, runs: list[dict], peer: float) -> dict:
+FLOOR_LEVERS = {
+    "floor, UDP-only profile": {"transport": "udp"},
+    "floor, SingleThreadedExecutor": {"executor": "single"},
+    "floor, asynchronous publication": {"publication_mode": "ASYNCHRONOUS"},
+    "floor, data sharing ON": {"data_sharing": True},
+}
+
+
+def report_floor(label: str, runs: list[dict]) -> dict | None:
+    ok = [r for r in runs if "failed" not in r]
+    if not ok:
+        print(f"{label}: failed: {runs[0]['failed'].splitlines()[-1][:300]}")
+        return None
+    best = max(ok, key=lambda r: r["steps_per_s"])
+    each = ", ".join(f"{r['steps_per_s']:.0f}" if "failed" not in r else "failed" for r in runs)
+    print(f"{label}: {best['steps_per_s']:.0f} steps/s (RTF {best['rtf']:.3f}; runs {each}; load {best['load']:.1f}; "
+          f"re-sends {best['resends']})")
+    print(f"    CPU per step {1e6 * best['cpu_per_step_s']:.0f} us ("
+          + ", ".join(f"{name} {1e6 * sec / best['steps']:.0f}" for name, sec in sorted(best["cpu"].items()))
+          + f"); context switches per step {best['switches_per_step']:.1f}")
+    return best
+
+
+def report(label: str, runs: list[dict], peer: float, floor: dict | None = None) -> dict:
     best = max(runs, key=lambda r: r["rtf"])
     steps = best["k"]
     each = ", ".join(f"{r['rtf']:.3f}" for r in runs)
+    ratio = f"; graph / floor = {best['steps_per_s'] / floor['steps_per_s']:.2f}" if floor else ""
     print(f"{label}: RTF {best['rtf']:.3f} ({best['steps_per_s']:.0f} steps/s; runs {each}; load "
-          f"{best['load']:.1f}; re-sends {best['resends']}); offline / graph = {peer / best['steps_per_s']:.1f}x; "
-          f"launch to exit {best['total_s']:.1f} s")
+          f"{best['load']:.1f}; re-sends {best['resends']}){ratio}; offline / graph = "
+          f"{peer / best['steps_per_s']:.1f}x; launch to exit {best['total_s']:.1f} s")
     crit, rest = _split(best["cpu"], steps)
     print(f"    CPU per step: critical path {1e6 * crit:.0f} us, the rest {1e6 * rest:.0f} us; "
           + ", ".join(f"{name} {1e6 * sec / steps:.0f}" for name, sec in sorted(best["cpu"].items(),
@@ -132,6 +167,9 @@ def main() -> None:
     parser.add_argument("--params", default=str(config_path("params", "spiral_5axis.yaml")))
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--executors", default="auto")
+    parser.add_argument("--floor-steps", type=int, default=5000)
+    parser.add_argument("--floor-levers", action="store_true", help="add the floor's variants to the rounds")
+    parser.add_argument("--only-floor", action="store_true", help="the floor (and its levers) alone")
     args = parser.parse_args()
     claim = None
     if not os.environ.get("ROS_DOMAIN_ID"):
@@ -147,13 +185,24 @@ def main() -> None:
     cases = [(f"{label:22s} {executor:7s}", (single, executor, bag, True))
              for label, single, bag in configs for executor in args.executors.split(",")]
     cases.append(("demo, no axis_effort in the bag (record_answers=False), auto", (False, "auto", True, False)))
+    if args.only_floor:
+        cases = []
+    floors = {"floor (plant + 5 servos, no computation)": {}, **(FLOOR_LEVERS if args.floor_levers else {})}
     runs: dict[str, list] = {label: [] for label, _ in cases}
+    floor_runs: dict[str, list] = {label: [] for label in floors}
     # round-robin: every case once per round, so a change of the machine's load hits all alike
     for _ in range(args.repeat):
+        for label, options in floors.items():
+            floor_runs[label].append(run_floor(args.floor_steps, **options))
         for label, (single, executor, bag, answers) in cases:
             runs[label].append(graph_run(args.program, args.params, single, executor, bag, answers=answers))
+    floor = None
+    for label in floors:
+        best = report_floor(label, floor_runs[label])
+        floor = best if floor is None and not label.startswith("floor,") else floor
     for label, _ in cases:
-        report(label, runs[label], peer)
+        report(label, runs[label], peer, floor)
+    print(f"load average at the end: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     if claim is not None:
         claim.release()
 

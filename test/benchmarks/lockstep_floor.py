@@ -1,0 +1,241 @@
+"""The floor of the lockstep exchange: the graph's plant <-> servo exchange with no computation.
+
+    python test/benchmarks/lockstep_floor.py [--steps 5000] [--transport shm|udp] [--executor events|single]
+
+A plant process publishes ``joint_states`` (the graph's 5-axis sensor_msgs/JointState layout,
+offered with qos.STREAM), five servo processes read it as the graph's servos do (qos.LOCKSTEP,
+raw) and each answers one ``axis_effort`` (the graph's one-axis layout, stamped with the step);
+the plant publishes step k + 1 once all five answered step k. Same message types, QoS, DDS
+profile, executors and spin loop as the graph (nurbs_cnc.ros.spin), no controller, no plant
+model, no tool state, no /clock. Each process reports its own CPU time and context switches
+(getrusage, all threads) from step 0 to the last step, so start-up is not counted.
+
+Levers measured here (bench_graph.py runs them in the same run as the graph):
+
+* ``--transport udp``: the shipped UDP-only variant of the profile (the recorder's) instead of
+  shared memory + UDP;
+* ``--executor single``: rclpy's SingleThreadedExecutor instead of the EventsExecutor;
+* ``--publication-mode ASYNCHRONOUS``: Fast DDS' flow-controller thread between publish and the
+  wire (the environment module sets SYNCHRONOUS);
+* ``--data-sharing``: a copy of the shipped profile with data sharing ON for every writer and
+  reader (Fast DDS delivers through shared history instead of the transport). The JointState
+  sequences are unbounded, so Fast DDS cannot share them: the floor reports that it failed.
+
+The launcher side (:func:`run_floor`) starts the processes through the environment module with
+a claimed domain; a child is this file run as a script (``plant`` or ``servo AXIS``).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import resource
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from nurbs_cnc.ros import environment
+
+AXES = ("x", "y", "z", "a", "c")
+TS_NS = 1_000_000
+DONE = "FLOOR "
+
+
+def _usage() -> tuple[float, int]:
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime, r.ru_nvcsw + r.ru_nivcsw
+
+
+def _report(**fields) -> None:
+    print(DONE + json.dumps(fields), flush=True)
+
+
+def _node_classes():
+    """The floor's two nodes (rclpy imported only after the environment is configured)."""
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+
+    from nurbs_cnc.bag import cdr
+    from nurbs_cnc.ros import qos
+    from nurbs_cnc.ros.nodes import common
+
+    class FloorPlant(Node):
+        """Publishes step k's joint state once every axis answered step k - 1."""
+
+        def __init__(self, steps: int):
+            super().__init__("floor_plant", namespace=cdr.NAMESPACE)
+            self.steps = steps
+            self.layout = cdr.JointStateLayout(AXES)
+            self.efforts = cdr.EffortLayouts(AXES)
+            self.pub = self.create_publisher(JointState, common.JOINT_STATES, qos.STREAM)
+            self.sub = self.create_subscription(JointState, common.AXIS_EFFORT, self._on_effort, qos.LOCKSTEP,
+                                                raw=True)
+            self.create_timer(0.05, self._tick)
+            self.k, self.answered, self.started, self.done = -1, set(), None, False
+            self.resends, self.last_publish = 0, 0.0
+            self.zeros = (0.0,) * len(AXES)
+
+        def _publish(self) -> None:
+            sec, nsec = divmod(self.k * TS_NS, 1_000_000_000)
+            self.pub.publish(self.layout.encode(sec, nsec, self.zeros, self.zeros, self.zeros))
+            self.last_publish = time.monotonic()
+
+        def _tick(self) -> None:
+            if self.k < 0:
+                if self.pub.get_subscription_count() >= len(AXES) and self.sub.get_publisher_count() >= len(AXES):
+                    time.sleep(0.3)                      # let the last matches settle, as the launcher does
+                    self.k, self.started, self.usage = 0, time.monotonic(), _usage()
+                    self._publish()
+            elif not self.done and time.monotonic() - self.last_publish > 0.05:
+                self.resends += 1                        # a lost best-effort sample, as the graph's plant
+                self._publish()
+
+        def _on_effort(self, raw: bytes) -> None:
+            hit = self.efforts.lookup(raw)
+            if hit is None or self.done or hit[1].stamp(raw) != divmod(self.k * TS_NS, 1_000_000_000):
+                return
+            self.answered.add(hit[0])
+            if len(self.answered) < len(AXES):
+                return
+            self.answered.clear()
+            if self.k == self.steps:                     # every servo holds the last state: done
+                wall = time.monotonic() - self.started
+                cpu, switches = _usage()
+                _report(role="plant", steps=self.k, wall_s=wall, cpu_s=cpu - self.usage[0],
+                        switches=switches - self.usage[1], resends=self.resends)
+                self.done = True
+                return
+            self.k += 1
+            self._publish()
+
+    class FloorServo(Node):
+        """Answers every joint state with an effort stamped as the state, until it is stopped."""
+
+        def __init__(self, axis: str, steps: int):
+            super().__init__(f"floor_servo_{axis}", namespace=cdr.NAMESPACE)
+            self.steps = steps
+            self.layout = cdr.JointStateLayout([axis], (0, 0, 1))
+            self.joints = cdr.JointStateLayout(AXES)
+            self.pub = self.create_publisher(JointState, common.AXIS_EFFORT, qos.STREAM)
+            self.create_subscription(JointState, common.JOINT_STATES, self._on_joints, qos.LOCKSTEP, raw=True)
+            self.usage, self.done = None, False
+
+        def _on_joints(self, raw: bytes) -> None:
+            if not self.joints.matches(raw):
+                return
+            sec, nsec = self.joints.stamp(raw)
+            if self.usage is None:
+                self.usage = _usage()
+            self.pub.publish(self.layout.encode(sec, nsec, effort=(0.0,)))
+            if (sec * 1_000_000_000 + nsec) // TS_NS == self.steps and not self.done:
+                cpu, switches = _usage()
+                _report(role="servo", cpu_s=cpu - self.usage[0], switches=switches - self.usage[1])
+                self.done = True         # but keeps answering: the plant may re-send the last state
+
+    return FloorPlant, FloorServo
+
+
+def child_main(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("role", choices=("plant", "servo"))
+    parser.add_argument("axis", nargs="?", default="x")
+    parser.add_argument("--steps", type=int, required=True)
+    parser.add_argument("--executor", default="events")
+    parser.add_argument("--profile", default=environment.PROFILE_NAME)
+    args = parser.parse_args(argv)
+    environment.init(args=[], profile=args.profile)
+    from nurbs_cnc.ros.spin import spin
+
+    plant_cls, servo_cls = _node_classes()
+    node = plant_cls(args.steps) if args.role == "plant" else servo_cls(args.axis, args.steps)
+    until = (lambda: node.done) if args.role == "plant" else None
+    spin([node], kind=args.executor, until=until, period=0.05, flush_timeout=0.5)
+    return 0
+
+
+def data_sharing_profile(directory: str) -> str:
+    """A copy of the shipped profile (still loopback-only) whose every writer and reader asks
+    Fast DDS for data sharing."""
+    text = environment.profile_path().read_text()
+    sharing = "<data_sharing><kind>ON</kind></data_sharing>"
+    text = text.replace("</times>\n    </data_writer>",
+                        f"</times>\n      <qos>{sharing}</qos>\n    </data_writer>\n"
+                        f"    <data_reader profile_name=\"nurbs_cnc_reader\" is_default_profile=\"true\">"
+                        f"<qos>{sharing}</qos></data_reader>")
+    path = Path(directory) / "fastdds_localhost_data_sharing.xml"
+    path.write_text(text)
+    return str(path)
+
+
+def run_floor(steps: int = 5000, transport: str = "shm", executor: str = "events",
+              publication_mode: str = "SYNCHRONOUS", data_sharing: bool = False, timeout: float = 120.0) -> dict:
+    """Run the floor once; {steps_per_s, cpu_per_step_s, switches_per_step, load, ...} or
+    {"failed": reason}."""
+    from nurbs_cnc.ros.launch.processes import ProcessGroup
+
+    claim = environment.claim_domain_id()
+    profile = environment.RECORDER_PROFILE_NAME if transport == "udp" else environment.PROFILE_NAME
+    try:
+        with tempfile.TemporaryDirectory(prefix="lockstep_floor_") as tmp:
+            env = environment.child_environment(claim.domain_id)
+            env["RMW_FASTRTPS_PUBLICATION_MODE"] = publication_mode
+            if data_sharing:
+                env[environment.PROFILE_VARIABLE] = data_sharing_profile(tmp)
+                env.pop("NURBS_CNC_DDS_PROFILE_OWNED", None)
+                env["RMW_FASTRTPS_USE_QOS_FROM_XML"] = "1"
+            group = ProcessGroup(Path(tmp), env)
+            base = [sys.executable, __file__]
+            common = ["--steps", str(steps), "--executor", executor, "--profile", profile]
+            try:
+                for axis in AXES:
+                    group.start(f"servo_{axis}", base + ["servo", axis] + common)
+                group.start("plant", base + ["plant"] + common)
+                return _collect(group, timeout)
+            finally:
+                group.stop(grace=3.0, term_grace=1.0)
+    finally:
+        claim.release()
+
+
+def _collect(group, timeout: float) -> dict:
+    deadline = time.monotonic() + timeout
+    reports: dict[str, dict] = {}
+    while time.monotonic() < deadline and len(reports) < len(group.processes):
+        for p in group.processes:
+            if p.name not in reports:
+                found = re.search(re.escape(DONE) + r"(\{.*\})", p.log_tail(5))
+                if found:
+                    reports[p.name] = json.loads(found.group(1))
+                elif not p.running():
+                    return {"failed": f"{p.name} exited ({p.returncode()}): {p.log_tail(3)}"}
+        time.sleep(0.1)
+    if len(reports) < len(group.processes):
+        return {"failed": f"no result within {timeout:g} s: "
+                          + "; ".join(f"{p.name}: {p.log_tail(2)}" for p in group.processes if p.name not in reports)}
+    plant = reports["plant"]
+    n = plant["steps"]
+    cpu = {name: r["cpu_s"] for name, r in reports.items()}
+    switches = {name: r["switches"] for name, r in reports.items()}
+    return {"steps": n, "steps_per_s": n / plant["wall_s"], "rtf": n * TS_NS * 1e-9 / plant["wall_s"],
+            "cpu_per_step_s": sum(cpu.values()) / n, "switches_per_step": sum(switches.values()) / n,
+            "cpu": cpu, "resends": plant["resends"], "load": os.getloadavg()[0]}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--steps", type=int, default=5000)
+    parser.add_argument("--transport", choices=("shm", "udp"), default="shm")
+    parser.add_argument("--executor", choices=("events", "single"), default="events")
+    parser.add_argument("--publication-mode", choices=("SYNCHRONOUS", "ASYNCHRONOUS"), default="SYNCHRONOUS")
+    parser.add_argument("--data-sharing", action="store_true")
+    args = parser.parse_args()
+    print(json.dumps(run_floor(args.steps, args.transport, args.executor, args.publication_mode,
+                               args.data_sharing), indent=1))
+
+
+if __name__ == "__main__":
+    if len(sys.argv) > 1 and sys.argv[1] in ("plant", "servo"):
+        raise SystemExit(child_main(sys.argv[1:]))
+    main()
