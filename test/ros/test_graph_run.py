@@ -137,12 +137,45 @@ def _run(tmp_path, name, document, params, **options):
     return outcome, bag, params_file
 
 
+def _check_pacing_figures(outcome, bag) -> None:
+    """A paced run reports its overruns, worst lateness and margin in the run summary and on
+    /diagnostics, and the figures agree with one another (their values depend on the machine's
+    load: none is asserted)."""
+    p = outcome.plant
+    ts = 1e-3
+    assert p["realtime"] and p["paced_steps"] == p["k"] - 1            # every released step but step 0
+    assert 0 <= p["overruns"] <= p["paced_steps"]
+    assert p["margin_min_s"] <= p["margin_mean_s"] <= ts                 # slack never exceeds a period
+    assert p["margin"] == pytest.approx(p["margin_mean_s"] / ts)
+    assert p["worst_lateness_s"] == pytest.approx(max(0.0, -p["margin_min_s"]))
+    assert (p["overruns"] == 0) == (p["worst_lateness_s"] == 0.0)
+    # the wall time is the simulated time plus what the late steps lost (absolute deadlines)
+    assert p["wall_s"] >= (p["k"] - 1) * ts - 1e-3
+    summary = outcome.summary()
+    assert f"{p['overruns']} of {p['paced_steps']} steps overran" in summary and "margin" in summary
+    reports = {}
+    for msg in bag["/diagnostics"]:
+        for status in msg.status:
+            if status.name in ("drive_plant: run", "drive_plant: realtime"):
+                reports.setdefault(status.name, []).append({v.key: v.value for v in status.values})
+    final, = reports["drive_plant: run"]
+    for key in ("overruns", "worst_lateness_s", "margin_mean_s", "margin_min_s", "paced_steps"):
+        assert float(final[key]) == pytest.approx(p[key]), key
+    periodic = reports.get("drive_plant: realtime", [])
+    assert sum(int(r["paced_steps"]) for r in periodic) <= p["paced_steps"]
+    assert sum(int(r["overruns"]) for r in periodic) <= p["overruns"]
+    for r in periodic:
+        assert float(r["margin_min_s"]) <= float(r["margin_mean_s"]) <= ts
+        assert float(r["worst_lateness_s"]) <= p["worst_lateness_s"] + 1e-12
+
+
 def test_spiral_graph_reproduces_the_offline_run(tmp_path):
     """Real-time mode paces the plant but changes no number."""
     document = spiral_document(turns=1.0, points=41)
     outcome, bag, params_file = _run(tmp_path, "spiral", document, SPIRAL_PARAMS, realtime=True)
     assert outcome.status == "done", outcome.summary()
-    assert outcome.plant["rtf"] <= 1.02 and "overruns" in outcome.plant
+    assert outcome.plant["rtf"] <= 1.02
+    _check_pacing_figures(outcome, read_bag(bag))
     _no_process_left(outcome)
     recorded = recorded_arrays(read_bag(bag), 1_000_000, 5)
     assert recorded["effort_answers"] == 5 * recorded["steps"]           # the recorder lost nothing

@@ -105,6 +105,10 @@ class RunOutcome:
             lines.append(f"  {p.get('k', 0)} of {p['steps']} steps, simulated {p.get('simulated_s', 0):.3f} s in "
                          f"{p.get('wall_s', 0):.3f} s wall: real-time factor {p.get('rtf', 0):.3f}, "
                          f"{p.get('resends', 0)} re-sends, {p.get('overruns', 0)} overruns")
+        if p.get("realtime") and "margin_mean_s" in p:
+            lines.append(f"  paced to the wall clock: {p['overruns']} of {p.get('paced_steps', 0)} steps overran, worst "
+                         f"lateness {1e3 * p['worst_lateness_s']:.3f} ms, margin {1e3 * p['margin_mean_s']:.3f} ms per "
+                         f"step ({100 * p['margin']:.0f}% of the sample period; smallest {1e3 * p['margin_min_s']:.3f} ms)")
         if self.fit_report:
             lines.append(f"  toolpath {self.fit_report.get('source', {}).get('id')!r}: "
                          f"{self.fit_report.get('length_mm', 0):.3f} mm, "

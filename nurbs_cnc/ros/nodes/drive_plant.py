@@ -24,14 +24,21 @@ reason. ``~/emergency_stop`` (SetBool) stops (true) or clears a stopped plant (f
 names = the axis names of ``joint_states``.
 
 Real-time mode (``realtime``): step k + 1 is released no earlier than t0 + (k + 1) Ts of the wall
-clock; overruns (answers later than their deadline) and the real-time factor go to /diagnostics
-every second.
+clock (nurbs_cnc.pipeline.pacing); overruns (steps answered after their deadline), the worst
+lateness and the margin (the budget left per step: mean and smallest slack) go to /diagnostics
+every ``report_period`` (that window's figures) and into the final run_state (the run's).
+
+Critical path: once every axis answered step k, the plant steps the drives and publishes
+joint_states(k + 1) first; /clock and the tool state follow while the servos compute. The tool
+state's forward kinematics runs per aligned block and its messages leave one per step (the
+rest when the run ends), so no block of 100 publishes falls into one step's exchange.
 
 Parameters: machine, realtime, watchdog_timeout [s], resend_period [s], report_period [s],
 clock_every (start-up only), quantize (read for each run).
 """
 from __future__ import annotations
 
+import collections
 import time
 
 from geometry_msgs.msg import PoseStamped
@@ -48,6 +55,7 @@ from nurbs_cnc.core.kinematics import kinematics_for
 from nurbs_cnc.core.kinematics.quaternion import quaternion_from_axis
 from nurbs_cnc.core.machine import Machine, load_machine
 from nurbs_cnc.io.urdf import machine_urdf
+from nurbs_cnc.pipeline.pacing import Pacer
 from nurbs_cnc.ros import qos
 from nurbs_cnc.ros.bag_bridge import check_layout
 from nurbs_cnc.ros.diagnostics import ERROR, OK, WARN, Diagnostics
@@ -100,6 +108,8 @@ class DrivePlantNode(Node):
         self.clock_msg = Clock()
         self.tool_layout = check_layout(cdr.PoseStampedLayout("workpiece"))
         self._trajectories = cdr.TrajectoryDecoder(self.ts_ns, check=check_layout)
+        self.pacer = Pacer(self.machine.sample_time)
+        self.tool_queue: collections.deque = collections.deque()   # (k, tip, axis) not yet published
         self._publish_state()
 
     # -- run state ------------------------------------------------------------------------------
@@ -138,7 +148,8 @@ class DrivePlantNode(Node):
         self.plant = PlantStage(build_plants(self.machine, quantize=quantize))
         self.tool = ToolStateStage(self.kinematics, steps)
         self.efforts.clear()
-        self.resends = self.overruns = 0
+        self.tool_queue.clear()
+        self.resends = 0
         self.state = "armed"
         self.armed_at = time.monotonic()
         self._publish_state()
@@ -171,6 +182,7 @@ class DrivePlantNode(Node):
         self.plant.reset(q0, v0)
         self.state = "running"
         self.started = self.last_progress = time.monotonic()
+        self.pacer.start(self.started)
         self.last_report, self.report_k = self.started, 0
         self._publish_state()
         self._publish_step()
@@ -179,11 +191,14 @@ class DrivePlantNode(Node):
     def _publish_step(self) -> None:
         sample = self.plant.sample
         sec, nsec = cdr.step_stamp(sample.k, self.ts_ns)
+        self._publish_joints(sample, sec, nsec)           # the exchange first, then the rest
         if sample.k % self.params["clock_every"] == 0:
-            clock = self.clock_msg.clock
-            clock.sec, clock.nanosec = sec, nsec
-            self.clock_pub.publish(self.clock_msg)
-        self._publish_joints(sample, sec, nsec)
+            self._publish_clock(sec, nsec)
+
+    def _publish_clock(self, sec, nsec) -> None:
+        clock = self.clock_msg.clock
+        clock.sec, clock.nanosec = sec, nsec
+        self.clock_pub.publish(self.clock_msg)
 
     def _publish_joints(self, sample, sec, nsec) -> None:
         self.joint_pub.publish(self.joint_layout.encode(sec, nsec, sample.position, sample.velocity, sample.effort))
@@ -215,9 +230,7 @@ class DrivePlantNode(Node):
     def _advance(self) -> None:
         plant = self.plant
         k = plant.k
-        done = self.tool.push(k, plant.sample.true_position)
-        if done is not None:
-            self._publish_tool(*done)
+        true_position = plant.sample.true_position
         try:
             plant.apply(k, [self.efforts[a] for a in self.axes])
         except Exception as error:  # noqa: BLE001 - a non-finite effort or the like ends the run
@@ -227,34 +240,49 @@ class DrivePlantNode(Node):
         now = time.monotonic()
         self.last_progress = now
         if plant.k == self.steps:
+            self._queue_tool(k, true_position)
             sec, nsec = cdr.step_stamp(plant.k, self.ts_ns)
-            self.clock_msg.clock.sec, self.clock_msg.clock.nanosec = sec, nsec
-            self.clock_pub.publish(self.clock_msg)
+            self._publish_clock(sec, nsec)
             self._publish_joints(plant.sample, sec, nsec)
             self._finish()
             return
         if self.params["realtime"]:
-            deadline = self.started + plant.k * self.machine.sample_time
-            if now < deadline:
-                time.sleep(deadline - now)
-            elif now - deadline > self.machine.sample_time:
-                self.overruns += 1
+            wait = self.pacer.wait(plant.k, now)
+            if wait > 0.0:
+                time.sleep(wait)
         self._publish_step()
+        self._queue_tool(k, true_position)                 # off the critical path: the servos compute now
+        if self.tool_queue:
+            self._publish_tool(1)
 
-    def _publish_tool(self, k0, tips, axes) -> None:
-        encode = self.tool_layout.encode
-        for i, (p, a) in enumerate(zip(tips.tolist(), axes.tolist())):
-            sec, nsec = cdr.step_stamp(k0 + i, self.ts_ns)
+    def _queue_tool(self, k: int, true_position) -> None:
+        done = self.tool.push(k, true_position)
+        if done is not None:
+            k0, tips, axes = done
+            self.tool_queue.extend(zip(range(k0, k0 + len(tips)), tips.tolist(), axes.tolist()))
+
+    def _publish_tool(self, count: int | None = None) -> None:
+        """Publish ``count`` queued tool states (all when None), oldest first."""
+        encode, queue = self.tool_layout.encode, self.tool_queue
+        for _ in range(len(queue) if count is None else min(count, len(queue))):
+            k, p, a = queue.popleft()
+            sec, nsec = cdr.step_stamp(k, self.ts_ns)
             self.tool_pub.publish(encode(sec, nsec, (*p, *quaternion_from_axis(*a))))
 
     def _summary(self) -> dict:
         wall = time.monotonic() - self.started
         sim = self.plant.k * self.machine.sample_time
-        return {"wall_s": wall, "simulated_s": sim, "rtf": sim / wall if wall > 0 else 0.0,
-                "steps_per_s": self.plant.k / wall if wall > 0 else 0.0, "resends": self.resends,
-                "overruns": self.overruns}
+        summary = {"wall_s": wall, "simulated_s": sim, "rtf": sim / wall if wall > 0 else 0.0,
+                   "steps_per_s": self.plant.k / wall if wall > 0 else 0.0, "resends": self.resends,
+                   "realtime": self.params["realtime"]}
+        if self.params["realtime"]:
+            summary.update(self.pacer.run.to_dict(self.machine.sample_time))
+        else:
+            summary["overruns"] = 0
+        return summary
 
     def _finish(self) -> None:
+        self._publish_tool()
         self.state = "done"
         self.start_pose = None              # the next run's references start with their own k = 0
         summary = self._summary()
@@ -267,6 +295,7 @@ class DrivePlantNode(Node):
             return
         self.state = "estop"
         self.start_pose = None
+        self._publish_tool()                # what the drives did up to the stop stays analysable
         summary = self._summary() if self.plant is not None and hasattr(self, "started") else {}
         self.diagnostics.publish(ERROR, "watchdog", f"emergency stop: {reason}", **fields)
         self._publish_state(reason=reason, **summary, **fields)
@@ -289,12 +318,26 @@ class DrivePlantNode(Node):
             sec, nsec = cdr.step_stamp(k, self.ts_ns)
             self._publish_joints(sample, sec, nsec)
         if now - self.last_report > self.params["report_period"]:
-            wall, sim = now - self.last_report, (k - self.report_k) * self.machine.sample_time
-            level = WARN if self.params["realtime"] and sim < 0.95 * wall else OK
-            self.diagnostics.publish(level, "realtime", f"real-time factor {sim / wall:.3f}",
-                                     rtf=sim / wall, overruns=self.overruns, k=k, realtime=self.params["realtime"],
-                                     run=self.run, wall_s=now - self.started)
-            self.last_report, self.report_k = now, k
+            self._report_realtime(now, k)
+
+    def _report_realtime(self, now: float, k: int) -> None:
+        """The real-time factor of the last report period; paced, that period's overruns, worst
+        lateness and margin, and the run's overruns so far."""
+        wall, sim = now - self.last_report, (k - self.report_k) * self.machine.sample_time
+        fields = {"rtf": sim / wall, "k": k, "realtime": self.params["realtime"], "run": self.run,
+                  "wall_s": now - self.started}
+        message = f"real-time factor {sim / wall:.3f}"
+        level = OK
+        if self.params["realtime"]:
+            ts = self.machine.sample_time
+            window = self.pacer.take_window()
+            fields.update(window.to_dict(ts), run_overruns=self.pacer.run.overruns)
+            message += (f", {window.overruns} overruns of {window.steps} steps, worst lateness "
+                        f"{1e3 * window.worst_lateness_s:.3f} ms, margin {1e3 * window.margin_mean_s:.3f} ms "
+                        f"per {1e3 * ts:g} ms step (smallest {1e3 * fields['margin_min_s']:.3f} ms)")
+            level = WARN if window.overruns or sim < 0.95 * wall else OK
+        self.diagnostics.publish(level, "realtime", message, **fields)
+        self.last_report, self.report_k = now, k
 
     def _watchdog(self, k: int) -> None:
         timeout = self.params["watchdog_timeout"]
