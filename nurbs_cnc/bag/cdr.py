@@ -144,6 +144,15 @@ class FixedLayout:
     def _finish(self, cdr: CdrWriter) -> None:
         self.template = bytes(cdr.buf)
         self._regions = [(o, self.template[o:o + k]) for o, k in cdr.fixed]
+        # the bytes between value fields, padding included: a message written from this template
+        # (every node's) matches them in a few comparisons instead of one per region
+        self._runs, start = [], HEADER
+        for o, k in sorted(cdr.values):
+            if o > start:
+                self._runs.append((start, self.template[start:o]))
+            start = max(start, o + k)
+        if start < len(self.template):
+            self._runs.append((start, self.template[start:]))
         content = np.zeros(len(self.template), dtype=bool)
         content[:HEADER] = True
         for o, k in cdr.fixed + cdr.values:
@@ -152,8 +161,10 @@ class FixedLayout:
 
     def matches(self, raw: bytes) -> bool:
         """Same size, little-endian CDR and every length, name and constant field of this layout."""
-        return (len(raw) == len(self.template) and raw[1] == 1
-                and all(raw[o:o + len(e)] == e for o, e in self._regions))
+        if len(raw) != len(self.template) or raw[1] != 1:
+            return False
+        return (all(raw[o:o + len(e)] == e for o, e in self._runs)
+                or all(raw[o:o + len(e)] == e for o, e in self._regions))
 
     def stamp(self, raw: bytes) -> tuple[int, int]:
         return _STAMP.unpack_from(raw, self.stamp_offset)

@@ -1,6 +1,8 @@
-"""The whole node graph in one process, on one executor (``nurbs-cnc run --single-process``).
+"""Nodes of the graph composed in one process, on one executor: the whole graph
+(``nurbs-cnc run --single-process``) or only the servo controllers (``--only servos``: the
+separate-process graph's default, see nurbs_cnc.ros.launch.graph).
 
-    python -m nurbs_cnc.ros.compose --axes x,y,z,a,c [--set drive_plant.realtime=true ...] \\
+    python -m nurbs_cnc.ros.compose --axes x,y,z,a,c [--only servos] [--set drive_plant.realtime=true ...] \\
         --ros-args -r __ns:=/cnc --params-file run.yaml -p machine:=five_axis_trt
 
 The nodes are the same classes as the separate executables (nurbs_cnc.ros.executables); ROS
@@ -22,8 +24,9 @@ from nurbs_cnc.ros.executables import GRAPH, by_name
 from nurbs_cnc.ros.spin import resolve, spin
 
 
-def build_nodes(axes, settings: dict[str, dict]):
-    """One node per graph executable (one servo per axis), in start order, sharing one Machine."""
+def build_nodes(axes, settings: dict[str, dict], only: str = "all"):
+    """One node per graph executable (one servo per axis), in start order, sharing one Machine;
+    ``only="servos"``: the per-axis nodes alone (the separate-process graph's ``servos`` process)."""
 
     def overrides(node: str, extra=None):
         values = {**settings.get(node, {}), **(extra or {})}
@@ -31,6 +34,8 @@ def build_nodes(axes, settings: dict[str, dict]):
 
     nodes, machine = [], None
     for executable in (by_name(name) for name in GRAPH):
+        if only == "servos" and not executable.axis_prefix:
+            continue
         cls = getattr(importlib.import_module(executable.module), executable.node_class)
         for name, axis in zip(executable.node_names(axes), axes if executable.axis_prefix else (None,)):
             if axis is None:
@@ -59,16 +64,17 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="nurbs_cnc.ros.compose", description=__doc__)
     parser.add_argument("--axes", required=True, help="comma-separated machine axes (one servo each)")
     parser.add_argument("--set", action="append", default=[], help="node.param=value for one node")
+    parser.add_argument("--only", choices=("all", "servos"), default="all", help="which nodes to compose")
     args = parser.parse_args(argv[1:split])
     settings = parse_settings(args.set)
     rclpy = environment.init(args=argv)
     try:
-        nodes = build_nodes([a for a in args.axes.split(",") if a], settings)
+        nodes = build_nodes([a for a in args.axes.split(",") if a], settings, args.only)
     except (NurbsCncError, ValueError) as error:
         print(f"compose: error: {error}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    kind = resolve(nodes[-1].get_parameter("executor").value)   # the plant's `executor` parameter
+    kind = resolve(nodes[-1].get_parameter("executor").value)   # the plant's (or last servo's) `executor`
     nodes[-1].get_logger().info(f"{len(nodes)} nodes, spinning ({kind} executor)")   # warms rclpy's logger
     spin(nodes, kind=kind)
     return 0

@@ -22,10 +22,11 @@ Then the demo's configuration once more with ``record_answers=False``: the bag w
 servos' axis_effort answers (5 of the 8 messages per step the recorder receives; the efforts
 are in the joint states).
 
-The floor (issue 16), in the same rounds: the bare lockstep exchange of the graph's processes,
+The floors (issue 16), in the same rounds: the bare lockstep exchange of the graph's processes,
 message types, QoS, executor and DDS profile with no computation (lockstep_floor.py: a plant
-publishing joint_states, five servos answering axis_effort), printed with its CPU and context
-switches per step and each graph configuration's ratio to it; ``--floor-levers`` adds the
+publishing joint_states, five servo nodes answering axis_effort, in one process as the graph's
+default or in a process each), printed with their CPU and context switches per step and each
+graph configuration's ratio to the floor of its own process layout; ``--floor-levers`` adds the
 floor's variants (UDP-only profile, SingleThreadedExecutor, asynchronous publication, data
 sharing) to the rounds. The machine's 1-minute load average is printed beside every figure:
 on 2 shared cores the figures move with it, so compare within one run only.
@@ -44,7 +45,7 @@ from lockstep_floor import run_floor
 from nurbs_cnc.resources import config_path
 from nurbs_cnc.ros import environment
 
-CRITICAL = ("drive_plant", "servo_")
+CRITICAL = ("drive_plant", "servo")     # servo_<axis> processes or the shared "servos"
 
 
 
@@ -98,14 +99,15 @@ class _Switches:
         return out
 
 
-def graph_run(program: str, params: str, single: bool, executor: str, bag: bool, answers: bool = True) -> dict:
+def graph_run(program: str, params: str, single: bool, executor: str, bag: bool, answers: bool = True,
+              servos: str = "shared") -> dict:
     from nurbs_cnc.ros.launch.run import RunRequest, run_graph
 
     switches = _Switches()
     with tempfile.TemporaryDirectory(prefix="bench_graph_") as tmp:
         started = time.monotonic()
         outcome = run_graph(RunRequest(program=program, params_file=params, single_process=single,
-                                       parameters={"executor": executor}, log_dir=tmp,
+                                       servo_processes=servos, parameters={"executor": executor}, log_dir=tmp,
                                        bag=str(Path(tmp) / "bag") if bag else None, record_answers=answers,
                                        on_running=switches.on_running))
         total = time.monotonic() - started
@@ -120,11 +122,16 @@ def _split(values: dict, steps: int) -> tuple[float, float]:
     return critical / steps, (sum(values.values()) - critical) / steps
 
 
-FLOOR_LEVERS = {
-    "floor, UDP-only profile": {"transport": "udp"},
-    "floor, SingleThreadedExecutor": {"executor": "single"},
-    "floor, asynchronous publication": {"publication_mode": "ASYNCHRONOUS"},
-    "floor, data sharing ON": {"data_sharing": True},
+# The floors the graph configurations compare with: the servo nodes in one process (the
+# separate-process graph's default) and in a process each.
+FLOOR_SHARED = "floor, 5 servo nodes in one process"
+FLOOR_EACH = "floor, a process per servo"
+FLOORS = {FLOOR_SHARED: {"servo_processes": 1}, FLOOR_EACH: {"servo_processes": 5}}
+FLOOR_LEVERS = {     # variants of the shipped floor (servos in one process)
+    "floor, UDP-only profile": {"transport": "udp", "servo_processes": 1},
+    "floor, SingleThreadedExecutor": {"executor": "single", "servo_processes": 1},
+    "floor, asynchronous publication": {"publication_mode": "ASYNCHRONOUS", "servo_processes": 1},
+    "floor, data sharing ON": {"data_sharing": True, "servo_processes": 1},
 }
 
 
@@ -180,28 +187,29 @@ def main() -> None:
           f"best of {args.repeat}")
     peer = max(offline_steps_per_s(args.program, args.params) for _ in range(args.repeat))
     print(f"offline lockstep (same servo/plant stages, no ROS): {peer:9.0f} steps/s  (RTF {peer / 1000:.2f})")
-    configs = [("separate processes", False, False), ("single process", True, False),
-               ("demo (separate + bag)", False, True)]
-    cases = [(f"{label:22s} {executor:7s}", (single, executor, bag, True))
-             for label, single, bag in configs for executor in args.executors.split(",")]
-    cases.append(("demo, no axis_effort in the bag (record_answers=False), auto", (False, "auto", True, False)))
+    # (label, (single process, executor, bag, record answers, servo processes), floor to compare with)
+    configs = [("separate processes", False, False, "shared"), ("separate, servo per process", False, False, "each"),
+               ("single process", True, False, "shared"), ("demo (separate + bag)", False, True, "shared")]
+    cases = [(f"{label:27s} {executor:6s}", (single, executor, bag, True, servos),
+              FLOOR_EACH if servos == "each" else FLOOR_SHARED)
+             for label, single, bag, servos in configs for executor in args.executors.split(",")]
+    cases.append(("demo, no axis_effort in the bag (record_answers=False), auto",
+                  (False, "auto", True, False, "shared"), FLOOR_SHARED))
     if args.only_floor:
         cases = []
-    floors = {"floor (plant + 5 servos, no computation)": {}, **(FLOOR_LEVERS if args.floor_levers else {})}
-    runs: dict[str, list] = {label: [] for label, _ in cases}
+    floors = {**FLOORS, **(FLOOR_LEVERS if args.floor_levers else {})}
+    runs: dict[str, list] = {label: [] for label, _, _ in cases}
     floor_runs: dict[str, list] = {label: [] for label in floors}
     # round-robin: every case once per round, so a change of the machine's load hits all alike
     for _ in range(args.repeat):
         for label, options in floors.items():
             floor_runs[label].append(run_floor(args.floor_steps, **options))
-        for label, (single, executor, bag, answers) in cases:
-            runs[label].append(graph_run(args.program, args.params, single, executor, bag, answers=answers))
-    floor = None
-    for label in floors:
-        best = report_floor(label, floor_runs[label])
-        floor = best if floor is None and not label.startswith("floor,") else floor
-    for label, _ in cases:
-        report(label, runs[label], peer, floor)
+        for label, (single, executor, bag, answers, servos), _ in cases:
+            runs[label].append(graph_run(args.program, args.params, single, executor, bag, answers=answers,
+                                         servos=servos))
+    best_floor = {label: report_floor(label, floor_runs[label]) for label in floors}
+    for label, _, floor in cases:
+        report(label, runs[label], peer, best_floor[floor])
     print(f"load average at the end: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     if claim is not None:
         claim.release()

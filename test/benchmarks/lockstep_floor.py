@@ -140,7 +140,7 @@ def _node_classes():
 def child_main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser()
     parser.add_argument("role", choices=("plant", "servo"))
-    parser.add_argument("axis", nargs="?", default="x")
+    parser.add_argument("axis", nargs="?", default="x", help="the servo's axis, or several: x,y,z,a,c")
     parser.add_argument("--steps", type=int, required=True)
     parser.add_argument("--executor", default="events")
     parser.add_argument("--profile", default=environment.PROFILE_NAME)
@@ -149,9 +149,12 @@ def child_main(argv: list[str]) -> int:
     from nurbs_cnc.ros.spin import spin
 
     plant_cls, servo_cls = _node_classes()
-    node = plant_cls(args.steps) if args.role == "plant" else servo_cls(args.axis, args.steps)
-    until = (lambda: node.done) if args.role == "plant" else None
-    spin([node], kind=args.executor, until=until, period=0.05, flush_timeout=0.5)
+    if args.role == "plant":
+        nodes = [plant_cls(args.steps)]
+        until = lambda: nodes[0].done  # noqa: E731
+    else:
+        nodes, until = [servo_cls(axis, args.steps) for axis in args.axis.split(",")], None
+    spin(nodes, kind=args.executor, until=until, period=0.05, flush_timeout=0.5)
     return 0
 
 
@@ -170,9 +173,11 @@ def data_sharing_profile(directory: str) -> str:
 
 
 def run_floor(steps: int = 5000, transport: str = "shm", executor: str = "events",
-              publication_mode: str = "SYNCHRONOUS", data_sharing: bool = False, timeout: float = 120.0) -> dict:
+              publication_mode: str = "SYNCHRONOUS", data_sharing: bool = False, timeout: float = 120.0,
+              servo_processes: int = 5) -> dict:
     """Run the floor once; {steps_per_s, cpu_per_step_s, switches_per_step, load, ...} or
-    {"failed": reason}."""
+    {"failed": reason}. ``servo_processes=1``: the five servo nodes share one process (and one
+    executor)."""
     from nurbs_cnc.ros.launch.processes import ProcessGroup
 
     claim = environment.claim_domain_id()
@@ -189,8 +194,11 @@ def run_floor(steps: int = 5000, transport: str = "shm", executor: str = "events
             base = [sys.executable, __file__]
             common = ["--steps", str(steps), "--executor", executor, "--profile", profile]
             try:
-                for axis in AXES:
-                    group.start(f"servo_{axis}", base + ["servo", axis] + common)
+                if servo_processes == 1:
+                    group.start("servos", base + ["servo", ",".join(AXES)] + common)
+                else:
+                    for axis in AXES:
+                        group.start(f"servo_{axis}", base + ["servo", axis] + common)
                 group.start("plant", base + ["plant"] + common)
                 return _collect(group, timeout)
             finally:
@@ -205,9 +213,10 @@ def _collect(group, timeout: float) -> dict:
     while time.monotonic() < deadline and len(reports) < len(group.processes):
         for p in group.processes:
             if p.name not in reports:
-                found = re.search(re.escape(DONE) + r"(\{.*\})", p.log_tail(5))
-                if found:
-                    reports[p.name] = json.loads(found.group(1))
+                found = re.findall(re.escape(DONE) + r"(\{.*\})", p.log_tail(12))
+                if len(found) == (len(AXES) if p.name == "servos" else 1):
+                    # several servo nodes in one process report the same process usage: take one
+                    reports[p.name] = json.loads(found[-1])
                 elif not p.running():
                     return {"failed": f"{p.name} exited ({p.returncode()}): {p.log_tail(3)}"}
         time.sleep(0.1)
@@ -230,9 +239,10 @@ def main() -> None:
     parser.add_argument("--executor", choices=("events", "single"), default="events")
     parser.add_argument("--publication-mode", choices=("SYNCHRONOUS", "ASYNCHRONOUS"), default="SYNCHRONOUS")
     parser.add_argument("--data-sharing", action="store_true")
+    parser.add_argument("--servo-processes", type=int, choices=(1, 5), default=5)
     args = parser.parse_args()
     print(json.dumps(run_floor(args.steps, args.transport, args.executor, args.publication_mode,
-                               args.data_sharing), indent=1))
+                               args.data_sharing, servo_processes=args.servo_processes), indent=1))
 
 
 if __name__ == "__main__":

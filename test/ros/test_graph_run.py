@@ -229,7 +229,7 @@ def test_killing_a_servo_stops_the_run_and_names_it(tmp_path):
         os.kill(servo.pid, signal.SIGKILL)
 
     outcome, bag, _ = _run(tmp_path, "killed", fan_document(), FAN_PARAMS, on_running=kill_servo_y,
-                           watchdog_timeout=1.0)
+                           servo_processes="each", watchdog_timeout=1.0)
     assert outcome.status == "estop", outcome.summary()
     assert "servo_y" in outcome.reason and "axis 'y'" in outcome.reason
     assert any("servo_y" in line and "emergency stop" in line for line in outcome.diagnostics)

@@ -31,7 +31,8 @@ def handler(args) -> int:
     check_outputs(args)
     outcome = run_graph(RunRequest(machine=args.machine, program=DEMO_PROGRAM, params_file=params_file,
                                    parameters=parameters(args, "demo"), bag=args.bag, realtime=args.realtime,
-                                   single_process=args.single_process, log_dir=args.log_dir, cycles=args.cycles))
+                                   single_process=args.single_process, servo_processes=args.servo_processes,
+                                   log_dir=args.log_dir, cycles=args.cycles))
     code = report(outcome, args.json)
     write_run_report(outcome, args)
     if outcome.status == "done" and outcome.bag and not args.json:

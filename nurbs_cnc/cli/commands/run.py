@@ -36,6 +36,9 @@ def add_graph_arguments(parser, command: str, params_file: str = "none") -> None
                              "default: none")
     parser.add_argument("--realtime", action="store_true", help="pace the plant to the wall clock")
     parser.add_argument("--single-process", action="store_true", help="all nodes in one process")
+    parser.add_argument("--servo-processes", choices=("shared", "each"), default="shared",
+                        help="separate processes: the servo nodes composed in one process (default; half the "
+                             "wake-ups of the lockstep exchange) or one process per axis")
     parser.add_argument("--cycles", type=_cycles, default=1, metavar="N",
                         help="cycle-start the program N times in the same graph, each after the last is done "
                              "(default 1)")
@@ -81,8 +84,8 @@ def handler(args) -> int:
     check_outputs(args)
     outcome = run_graph(RunRequest(machine=args.machine, program=args.program, params_file=args.params_file,
                                    parameters=parameters(args), bag=args.bag, realtime=args.realtime,
-                                   single_process=args.single_process, log_dir=args.log_dir,
-                                   cycles=args.cycles))
+                                   single_process=args.single_process, servo_processes=args.servo_processes,
+                                   log_dir=args.log_dir, cycles=args.cycles))
     code = report(outcome, args.json)
     write_run_report(outcome, args)
     return code

@@ -9,6 +9,13 @@ from nurbs_cnc.ros.executables import EXECUTABLES, GRAPH, by_name
 
 NODE_MODULES = {e.name: e.module for e in EXECUTABLES}
 COMPOSE_MODULE = "nurbs_cnc.ros.compose"
+# The servo nodes of a separate-process graph: composed in one process (the default) or one
+# process each. Shared, the plant's joint state wakes one process instead of five and the five
+# answers leave in one burst: the lockstep floor (test/benchmarks/lockstep_floor.py) ran at
+# 1.4-2.3x the steps/s with half the CPU and half the context switches per step. A servo
+# process that dies stops the run either way (the plant's watchdog names every silent axis).
+SERVOS_SHARED, SERVOS_EACH = "shared", "each"
+SERVO_PROCESSES = (SERVOS_SHARED, SERVOS_EACH)
 # What a run records: every stream and document of the contract.
 RECORDED = ("toolpath", "toolpath_path", "feed_profile", "run_state", "robot_description", "tool_reference",
             "axis_reference", "axis_effort", "joint_states", "tool_state")
@@ -56,23 +63,34 @@ class GraphSpec:
             args += ["-p", f"{name}:={_value(value)}"]
         return args
 
-    def processes(self) -> list[tuple[str, str, list[str]]]:
-        """(process name, module, ros args) of the separate-process graph, plant last."""
+    def processes(self, servo_processes: str = SERVOS_SHARED) -> list[tuple[str, list[str]]]:
+        """(process name, argv after the interpreter) of the separate-process graph, plant last.
+        ``servo_processes``: ``"shared"`` composes the per-axis (servo) nodes in one process
+        (``servos``), ``"each"`` gives every one its own (``servo_<axis>``)."""
+        if servo_processes not in SERVO_PROCESSES:
+            raise ValueError(f"servo_processes must be one of {SERVO_PROCESSES}, got {servo_processes!r}")
         out = []
         for executable in (by_name(n) for n in GRAPH):
             if not executable.axis_prefix:
-                out.append((executable.name, executable.module, self.ros_args(executable.name)))
-                continue
-            for axis, name in zip(self.axes, executable.node_names(self.axes)):
+                out.append((executable.name, ["-m", executable.module, "--ros-args",
+                                              *self.ros_args(executable.name)]))
+            elif servo_processes == SERVOS_SHARED:
+                names = executable.node_names(self.axes)
                 spec = GraphSpec(self.axes, self.params_file, self.parameters,
-                                 {name: {**self.node_parameters.get(name, {}), "axis": axis}})
-                out.append((name, executable.module, spec.ros_args(name, node_name=name)))
+                                 {n: self.node_parameters.get(n, {}) for n in names})
+                out.append(("servos", ["-m", COMPOSE_MODULE, *spec.composed(only="servos")]))
+            else:
+                for axis, name in zip(self.axes, executable.node_names(self.axes)):
+                    spec = GraphSpec(self.axes, self.params_file, self.parameters,
+                                     {name: {**self.node_parameters.get(name, {}), "axis": axis}})
+                    out.append((name, ["-m", executable.module, "--ros-args", *spec.ros_args(name, node_name=name)]))
         return out
 
-    def composed(self) -> list[str]:
-        """Arguments of the single-process graph (``python -m nurbs_cnc.ros.compose ARGS``):
-        node-specific parameters as ``--set node.param=value``, the rest as ROS arguments."""
-        own = ["--axes", ",".join(self.axes)]
+    def composed(self, only: str = "all") -> list[str]:
+        """Arguments of the single-process graph (``python -m nurbs_cnc.ros.compose ARGS``), or
+        of its servo nodes alone (``only="servos"``): node-specific parameters as ``--set
+        node.param=value``, the rest as ROS arguments."""
+        own = ["--axes", ",".join(self.axes), "--only", only]
         for node, values in self.node_parameters.items():
             for name, value in values.items():
                 own += ["--set", f"{node}.{name}={_value(value)}"]

@@ -42,7 +42,8 @@ from nurbs_cnc.pipeline.config import run_setting
 from nurbs_cnc.pipeline.params_file import read_params_file
 from nurbs_cnc.ros import environment, qos
 from nurbs_cnc.ros.executables import by_name, graph_node_names
-from nurbs_cnc.ros.launch.graph import COMPOSE_MODULE, NODE_MODULES, GraphSpec, recorded_topics
+from nurbs_cnc.ros.launch.graph import (COMPOSE_MODULE, NODE_MODULES, SERVO_PROCESSES, SERVOS_SHARED, GraphSpec,
+                                        recorded_topics)
 from nurbs_cnc.ros.launch.processes import ProcessGroup
 from nurbs_cnc.ros.nodes import common
 from nurbs_cnc.ros.nodes.parameters import WATCHDOG_TIMEOUT
@@ -64,6 +65,7 @@ class RunRequest:
     bag: str | None = None
     realtime: bool = False
     single_process: bool = False
+    servo_processes: str = SERVOS_SHARED  # separate processes: the servo nodes in one ("shared") or one each
     log_dir: str | None = None
     ready_timeout: float = 60.0
     run_timeout: float | None = None
@@ -76,6 +78,8 @@ class RunRequest:
     def __post_init__(self):
         if not isinstance(self.cycles, int) or self.cycles < 1:
             raise RunError(f"cycles must be an integer >= 1, got {self.cycles!r}")
+        if self.servo_processes not in SERVO_PROCESSES:
+            raise RunError(f"servo_processes must be one of {', '.join(SERVO_PROCESSES)}, got {self.servo_processes!r}")
 
 
 @dataclass
@@ -328,8 +332,8 @@ def run_graph(request: RunRequest) -> RunOutcome:
         if request.single_process:
             group.start("graph", [sys.executable, "-m", COMPOSE_MODULE, *spec.composed()])
         else:
-            for name, module, args in spec.processes():
-                group.start_module(name, module, args)
+            for name, args in spec.processes(request.servo_processes):
+                group.start(name, [sys.executable, *args])
         client = _Client(domain_id)
         expected = set(graph_node_names(axes))
         _wait(client, group, "the nodes to join the graph", lambda: expected <= client.node_names(),
