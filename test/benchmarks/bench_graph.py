@@ -34,7 +34,10 @@ on 2 shared cores the figures move with it, so compare within one run only.
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -117,6 +120,34 @@ def graph_run(program: str, params: str, single: bool, executor: str, bag: bool,
             "load": os.getloadavg()[0]}
 
 
+_BEFORE_RUN = """
+import json, sys
+from nurbs_cnc.ros.launch.run import RunRequest, run_graph
+program, params, single, bag, log_dir = sys.argv[1], sys.argv[2], sys.argv[3] == "1", sys.argv[4], sys.argv[5]
+outcome = run_graph(RunRequest(program=program, params_file=params, single_process=single, log_dir=log_dir,
+                               bag=bag or None))
+print(json.dumps({"status": outcome.status, "summary": outcome.summary(), "plant": outcome.plant,
+                  "cpu": outcome.cpu}))
+"""
+
+
+def before_run(tree: str, program: str, params: str, single: bool, bag: bool) -> dict:
+    """A graph run of the source tree ``tree`` (the code before a change, its own defaults), in a
+    child interpreter whose ``nurbs_cnc`` (and every node process's) is that tree's."""
+    with tempfile.TemporaryDirectory(prefix="bench_graph_before_") as tmp:
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [tree, os.environ.get("PYTHONPATH")])))
+        started = time.monotonic()
+        done = subprocess.run([sys.executable, "-c", _BEFORE_RUN, program, params, "1" if single else "0",
+                               str(Path(tmp) / "bag") if bag else "", tmp], env=env, capture_output=True,
+                              text=True, timeout=1800)
+        total = time.monotonic() - started
+    lines = done.stdout.strip().splitlines()
+    result = json.loads(lines[-1]) if lines else {"status": f"exit {done.returncode}: {done.stderr[-500:]}"}
+    if result["status"] != "done":
+        raise SystemExit(f"run of {tree} failed: {result.get('summary', result['status'])}")
+    return {**result["plant"], "cpu": result["cpu"], "switches": {}, "total_s": total, "load": os.getloadavg()[0]}
+
+
 def _split(values: dict, steps: int) -> tuple[float, float]:
     critical = sum(v for k, v in values.items() if k.startswith(CRITICAL))
     return critical / steps, (sum(values.values()) - critical) / steps
@@ -163,8 +194,9 @@ def report(label: str, runs: list[dict], peer: float, floor: dict | None = None)
           + ", ".join(f"{name} {1e6 * sec / steps:.0f}" for name, sec in sorted(best["cpu"].items(),
                                                                                 key=lambda i: -i[1])
                       if sec / steps >= 1e-6))
-    crit_s, rest_s = _split(best["switches"], steps)
-    print(f"    context switches per step: critical path {crit_s:.1f}, the rest {rest_s:.1f}")
+    if best["switches"]:
+        crit_s, rest_s = _split(best["switches"], steps)
+        print(f"    context switches per step: critical path {crit_s:.1f}, the rest {rest_s:.1f}")
     return best
 
 
@@ -177,6 +209,8 @@ def main() -> None:
     parser.add_argument("--floor-steps", type=int, default=5000)
     parser.add_argument("--floor-levers", action="store_true", help="add the floor's variants to the rounds")
     parser.add_argument("--only-floor", action="store_true", help="the floor (and its levers) alone")
+    parser.add_argument("--before", metavar="TREE", help="a source tree of the code before a change (git archive "
+                        "REV | tar -x -C TREE): its separate / single / demo runs join the rounds")
     args = parser.parse_args()
     claim = None
     if not os.environ.get("ROS_DOMAIN_ID"):
@@ -195,6 +229,10 @@ def main() -> None:
              for label, single, bag, servos in configs for executor in args.executors.split(",")]
     cases.append(("demo, no axis_effort in the bag (record_answers=False), auto",
                   (False, "auto", True, False, "shared"), FLOOR_SHARED))
+    if args.before:
+        cases += [(f"BEFORE {label:20s}", ("before", single, bag), FLOOR_EACH)
+                  for label, single, bag in (("separate processes", False, False), ("single process", True, False),
+                                             ("demo (separate + bag)", False, True))]
     if args.only_floor:
         cases = []
     floors = {**FLOORS, **(FLOOR_LEVERS if args.floor_levers else {})}
@@ -204,7 +242,11 @@ def main() -> None:
     for _ in range(args.repeat):
         for label, options in floors.items():
             floor_runs[label].append(run_floor(args.floor_steps, **options))
-        for label, (single, executor, bag, answers, servos), _ in cases:
+        for label, case, _ in cases:
+            if case[0] == "before":
+                runs[label].append(before_run(args.before, args.program, args.params, *case[1:]))
+                continue
+            single, executor, bag, answers, servos = case
             runs[label].append(graph_run(args.program, args.params, single, executor, bag, answers=answers,
                                          servos=servos))
     best_floor = {label: report_floor(label, floor_runs[label]) for label in floors}
