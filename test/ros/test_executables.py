@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 from nurbs_cnc.ros import executables
-from nurbs_cnc.ros.launch.graph import GraphSpec
+from nurbs_cnc.ros.launch.graph import COMPOSE_MODULE, GraphSpec
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -35,8 +35,12 @@ def test_every_executable_has_its_main_and_node_class():
 
 def test_the_launcher_starts_the_graph_of_the_list():
     spec = GraphSpec(("x", "y"))
-    names = [name for name, _, _ in spec.processes()]
+    names = [name for name, _ in spec.processes("each")]
     assert tuple(names) == executables.graph_node_names(("x", "y"))
     assert names[-1] == "drive_plant" and names[4:6] == ["servo_x", "servo_y"]
-    modules = {name: module for name, module, _ in spec.processes()}
+    modules = {name: argv[1] for name, argv in spec.processes("each")}
     assert modules["servo_y"] == executables.by_name("servo_controller").module
+    # by default the per-axis nodes share one composed process, the others keep their own
+    shared = dict(spec.processes())
+    assert list(shared) == [n for n in names if not n.startswith("servo_")][:4] + ["servos", "drive_plant"]
+    assert shared["servos"][1] == COMPOSE_MODULE and "servos" in shared["servos"]
