@@ -1,17 +1,20 @@
 """The floor of the lockstep exchange: the graph's plant <-> servo exchange with no computation.
 
-    python test/benchmarks/lockstep_floor.py [--steps 5000] [--transport shm|udp] [--executor events|single]
+    python test/benchmarks/lockstep_floor.py [--steps 5000] [--servo-processes 1|5] [--transport shm|udp]
+        [--executor events|single] [--publication-mode SYNCHRONOUS|ASYNCHRONOUS] [--data-sharing]
 
 A plant process publishes ``joint_states`` (the graph's 5-axis sensor_msgs/JointState layout,
-offered with qos.STREAM), five servo processes read it as the graph's servos do (qos.LOCKSTEP,
-raw) and each answers one ``axis_effort`` (the graph's one-axis layout, stamped with the step);
+offered with qos.STREAM), five servo nodes (in one process, or one each: ``--servo-processes``)
+read it as the graph's servos do (qos.LOCKSTEP, raw) and each answers one ``axis_effort`` (the graph's one-axis layout, stamped with the step);
 the plant publishes step k + 1 once all five answered step k. Same message types, QoS, DDS
 profile, executors and spin loop as the graph (nurbs_cnc.ros.spin), no controller, no plant
 model, no tool state, no /clock. Each process reports its own CPU time and context switches
 (getrusage, all threads) from step 0 to the last step, so start-up is not counted.
 
-Levers measured here (bench_graph.py runs them in the same run as the graph):
+Levers measured here (``bench_graph.py --floor-levers`` runs them in the same rounds as the graph):
 
+* ``--servo-processes 1``: the five servo nodes in one process on one executor (the graph's
+  default layout): the plant's sample wakes one process, not five;
 * ``--transport udp``: the shipped UDP-only variant of the profile (the recorder's) instead of
   shared memory + UDP;
 * ``--executor single``: rclpy's SingleThreadedExecutor instead of the EventsExecutor;
@@ -20,6 +23,28 @@ Levers measured here (bench_graph.py runs them in the same run as the graph):
 * ``--data-sharing``: a copy of the shipped profile with data sharing ON for every writer and
   reader (Fast DDS delivers through shared history instead of the transport). The JointState
   sequences are unbounded, so Fast DDS cannot share them: the floor reports that it failed.
+
+What they did, best of 3 in one bench_graph run (load 7-12 on the 2 shared cores), steps/s with
+CPU per step and context switches per step:
+
+==========================================  ========  ==========  ==========
+floor                                       steps/s   CPU [us]    switches
+==========================================  ========  ==========  ==========
+5 servo nodes in one process (shipped)      1065      1008        16.2
+a process per servo (the graph until now)   595       1465        26.5
+  shared servos, UDP-only profile           346       1178        12.2
+  shared servos, SingleThreadedExecutor     187       3588        16.9
+  shared servos, asynchronous publication   488       1798        37.9
+  shared servos, data sharing ON            writer creation fails (unbounded type)
+==========================================  ========  ==========  ==========
+
+So the levers the floor responds to: the number of processes a sample wakes (shared servos: kept,
+the graph's default now), shared memory over UDP, the EventsExecutor, synchronous publication
+(all three already shipped). Not tried: real-time scheduling of the exchange's threads
+(SCHED_FIFO would cut the wake-up latency that bounds it on a loaded machine, but on this shared
+machine it would take the cores from the other work) and answering inside the DDS listener
+thread (rclpy exposes no new-message callback to Python; the EventsExecutor's ``spin()``, which
+would drop the Python loop per event, delivered no message from another process here).
 
 The launcher side (:func:`run_floor`) starts the processes through the environment module with
 a claimed domain; a child is this file run as a script (``plant`` or ``servo AXIS``).
