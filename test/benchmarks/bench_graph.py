@@ -133,13 +133,15 @@ print(json.dumps({"status": outcome.status, "summary": outcome.summary(), "plant
 
 def before_run(tree: str, program: str, params: str, single: bool, bag: bool) -> dict:
     """A graph run of the source tree ``tree`` (the code before a change, its own defaults), in a
-    child interpreter whose ``nurbs_cnc`` (and every node process's) is that tree's."""
+    child interpreter whose ``nurbs_cnc`` (and every node process's) is that tree's: it runs in
+    the tree, whose directory comes first on sys.path (``-c`` and ``-m`` put the working
+    directory there, ahead of PYTHONPATH and the editable install)."""
     with tempfile.TemporaryDirectory(prefix="bench_graph_before_") as tmp:
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [tree, os.environ.get("PYTHONPATH")])))
         started = time.monotonic()
         done = subprocess.run([sys.executable, "-c", _BEFORE_RUN, program, params, "1" if single else "0",
                                str(Path(tmp) / "bag") if bag else "", tmp], env=env, capture_output=True,
-                              text=True, timeout=1800)
+                              text=True, timeout=1800, cwd=tree)   # cwd leads sys.path: the tree's package
         total = time.monotonic() - started
     lines = done.stdout.strip().splitlines()
     result = json.loads(lines[-1]) if lines else {"status": f"exit {done.returncode}: {done.stderr[-500:]}"}
