@@ -6,33 +6,10 @@ function. Lengths in mm (errors also in um where the thesis quotes um), angles i
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
-
 from nurbs_cnc.core.control.contour import contour_error
+from nurbs_cnc.core.geometry.polyline import polyline_distance
 
 __all__ = ["polyline_distance", "run_metrics"]
-
-
-def polyline_distance(path: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Distance of each point (N, d) to the polyline ``path`` (M, d), M >= 2, any dimension d.
-
-    Candidate segments are the two around the nearest vertex; exact when the polyline is
-    sampled more finely than its curvature radius (reference samples at Ts are)."""
-    path = np.asarray(path, dtype=float)
-    points = np.asarray(points, dtype=float)
-    # repeated vertices (the tool at rest) make zero-length segments; drop them
-    keep = np.concatenate(([True], np.any(np.diff(path, axis=0) != 0.0, axis=1)))
-    p = path[keep]
-    if p.shape[0] < 2:
-        return np.linalg.norm(points - p[0], axis=1)
-    _, nearest = cKDTree(p).query(points)
-    best = np.full(points.shape[0], np.inf)
-    for shift in (-1, 0):
-        i0 = np.clip(nearest + shift, 0, p.shape[0] - 2)
-        a, ab = p[i0], p[i0 + 1] - p[i0]
-        t = np.clip(np.einsum("ij,ij->i", points - a, ab) / np.einsum("ij,ij->i", ab, ab), 0.0, 1.0)
-        best = np.minimum(best, np.linalg.norm(points - (a + t[:, None] * ab), axis=1))
-    return best
 
 
 def _differences(q: np.ndarray, ts: float):

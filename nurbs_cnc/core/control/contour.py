@@ -9,9 +9,8 @@ the right of the path. It equals the distance to the path up to O(|E|^2 kappa).
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
-
 from nurbs_cnc.core.errors import InputError
+from nurbs_cnc.core.geometry.polyline import polyline_distance
 
 __all__ = ["contour_error", "path_distance"]
 
@@ -63,21 +62,12 @@ def contour_error(reference, actual, tangent=None) -> np.ndarray:
 def path_distance(path, points) -> np.ndarray:
     """Distance [mm] from each of ``points`` (N, 2) to the polyline ``path`` (M, 2).
 
-    Exact for the polyline; sample the path densely (spacing well below the errors measured)
-    so the polyline stands for the curve. Candidates: the segments around the nearest vertex.
+    Exact for the polyline, whatever its edge lengths
+    (:func:`~nurbs_cnc.core.geometry.polyline.polyline_distance`); sample a curved path densely
+    (spacing well below the errors measured) so the polyline stands for the curve.
     """
     p = _xy(path, "path")
     x = _xy(points, "points")
     if p.shape[0] < 2:
         raise InputError("path needs at least 2 points")
-    _, nearest = cKDTree(p).query(x)
-    best = np.full(x.shape[0], np.inf)
-    for shift in (-1, 0):
-        i0 = np.clip(nearest + shift, 0, p.shape[0] - 2)
-        a, b = p[i0], p[i0 + 1]
-        ab = b - a
-        length2 = np.einsum("ij,ij->i", ab, ab)
-        t = np.where(length2 > 0.0, np.einsum("ij,ij->i", x - a, ab) / np.where(length2 > 0.0, length2, 1.0), 0.0)
-        foot = a + np.clip(t, 0.0, 1.0)[:, None] * ab
-        best = np.minimum(best, np.hypot(*(x - foot).T))
-    return best
+    return polyline_distance(p, x)
