@@ -2,7 +2,7 @@
 
 Natural (Eq. 4.3), first- and second-order Taylor (Eq. 4.6, 4.8), Taylor with the knot-span check of
 Lei et al. (Sec. 4.2.1) and the multi-segment feed correction polynomial (Eq. 4.9-4.21), behind one
-:class:`Interpolator`; the feed-fluctuation statistics of Eq. 4.93-4.94.
+:class:`Interpolator`; a whole part program over all its segments (:class:`ProgramInterpolator`); the feed-fluctuation statistics of Eq. 4.93-4.94.
 """
 from __future__ import annotations
 
@@ -18,6 +18,7 @@ from nurbs_cnc.core.interpolation.interpolator import (
     displacement_from_feed,
 )
 from nurbs_cnc.core.interpolation.natural import NaturalInterpolation
+from nurbs_cnc.core.interpolation.program import STOP_SNAP, ProgramInterpolationResult, ProgramInterpolator
 from nurbs_cnc.core.interpolation.taylor import TaylorStepper
 from nurbs_cnc.core.interpolation.taylor_knots import KnotSpanTaylorStepper
 
@@ -31,6 +32,9 @@ __all__ = [
     "Interpolator",
     "KnotSpanTaylorStepper",
     "NaturalInterpolation",
+    "ProgramInterpolationResult",
+    "ProgramInterpolator",
+    "STOP_SNAP",
     "TaylorStepper",
     "arc_length_inverse",
     "displacement_from_feed",
