@@ -2,10 +2,11 @@
 
     program = load_program("part.nc")                               # an NC program -> Program (segments)
     program = prepare_program(toolpath, machine, config)          # FCP attached, feed scheduled
+    run = prepare_part_program(ProgramDocument.from_program(load_program("part.nc")), config)
     result = run_offline(program, config)                         # reference -> IK -> servo/plant -> FK
     result.metrics                                                # tracking / contour / limit summary
 
-Each ROS node wraps exactly one stage (interpolator: :class:`ReferenceStage`, inverse_kinematics:
+Each ROS node wraps exactly one stage (interpolator: :class:`ReferenceStage`, or :class:`ProgramReferenceStage` for a part program, inverse_kinematics:
 :class:`AxisReferenceStage`, servo_controller: :class:`ServoStage`, drive_plant:
 :class:`PlantStage` + :class:`ToolStateStage`), and the offline chain calls them on the same
 aligned blocks, so a graph run reproduces :func:`run_offline` bit for bit.
@@ -24,8 +25,9 @@ __all__ = lazy_exports(globals(), {
     "feed_hold": ("FeedTimeline", "HoldPlan", "plan_hold", "plan_resume"),
     "offline": ("OfflineResult", "run_offline"),
     "part_program": ("ProgramBuild", "ProgramOptions", "build_program", "load_program"),
+    "part_run": ("PartProgramRun", "prepare_part_program", "schedule_part_program"),
     "plant": ("JointSample", "PlantStage", "ToolStateStage"),
     "program": ("RunProgram", "prepare_program", "schedule_feed"),
-    "reference": ("ReferenceBlock", "ReferenceStage", "transport_poses"),
+    "reference": ("ProgramReferenceStage", "ReferenceBlock", "ReferenceStage", "transport_poses"),
     "servo": ("ServoStage",),
 })

@@ -1,13 +1,18 @@
-"""Where a run's toolpath comes from: a toolpath JSON document, a built-in example, or CL data
-to fit (the fitter stage: nurbs_cnc.io.cl_files + nurbs_cnc.core.fitting)."""
+"""Where a run's toolpath comes from: a toolpath JSON document, a built-in example, CL data to fit
+(the fitter stage: nurbs_cnc.io.cl_files + nurbs_cnc.core.fitting), or a whole part program
+(G-code, APT/CLDATA: read and segmented, :func:`load_run_input`)."""
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 from nurbs_cnc.core.errors import ConvergenceError, InputError
+from nurbs_cnc.io.program_document import PROGRAM_VERSION, ProgramDocument
+from nurbs_cnc.io.programs import ReaderOptions, detect_format, read_text
 from nurbs_cnc.io.toolpath_document import ToolpathDocument, attach_feed_correction, from_fit
+from nurbs_cnc.pipeline.part_program import ProgramOptions, build_program
 
-__all__ = ["check_runnable", "fit_cl", "load_toolpath"]
+__all__ = ["check_runnable", "fit_cl", "load_run_input", "load_toolpath"]
 
 
 def fit_cl(cl, *, fcp_eps: float = 1e-12, source: str | None = None, options=None) -> ToolpathDocument:
@@ -60,3 +65,35 @@ def load_toolpath(spec: str, *, fcp_eps: float = 1e-12, machine=None, options=No
                       options=options)
     raise InputError(f"toolpath {spec!r} is not a file or a built-in example "
                      f"(examples: {', '.join(examples.available()) or 'none'})")
+
+
+def load_run_input(spec: str, *, machine=None, options: ProgramOptions | None = None, warn=None
+                   ) -> ToolpathDocument | ProgramDocument:
+    """What a run runs: a :class:`ProgramDocument` for a part program (a G-code or APT/CLDATA
+    file, told by its content as ``fit`` does, read for ``machine`` and segmented with default
+    options; a version-2 toolpath document), else the :class:`ToolpathDocument` of
+    :func:`load_toolpath` (a version-1 document, a CSV CL file, an example). ``warn`` gets each
+    of the program reader's and segmenter's warnings."""
+    path = Path(spec)
+    if path.suffix.lower() == ".json" and path.is_file():
+        if document_version(path) == PROGRAM_VERSION:
+            return ProgramDocument.from_file(path)
+        return ToolpathDocument.from_file(path)
+    if path.is_file() and detect_format(path, read_text(path)) != "csv":
+        options = options or ProgramOptions(reader=ReaderOptions(**({"machine": machine} if machine else {})))
+        built = build_program(path, options)
+        for warning in built.warnings:
+            if warn is not None:
+                warn(warning)
+        return ProgramDocument.from_program(built.program, source={"id": str(spec), "generator": "nurbs_cnc"},
+                                            extra={"warnings": list(built.warnings), "status": built.status})
+    return load_toolpath(spec, machine=machine)
+
+
+def document_version(path) -> int | None:
+    """The ``version`` of a JSON document file (None when it has none)."""
+    try:
+        data = json.loads(read_text(path))
+    except ValueError as error:
+        raise InputError(f"{path}: not a JSON document: {error}") from None
+    return data.get("version") if isinstance(data, dict) else None

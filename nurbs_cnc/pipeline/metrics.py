@@ -6,10 +6,11 @@ function. Lengths in mm (errors also in um where the thesis quotes um), angles i
 from __future__ import annotations
 
 import numpy as np
+
 from nurbs_cnc.core.control.contour import contour_error
 from nurbs_cnc.core.geometry.polyline import polyline_distance
 
-__all__ = ["polyline_distance", "run_metrics"]
+__all__ = ["program_metrics", "polyline_distance", "run_metrics"]
 
 
 def _differences(q: np.ndarray, ts: float):
@@ -71,3 +72,38 @@ def run_metrics(*, machine, time, axis_reference, actual, effort, tool_reference
         eps_c = contour_error(axis_reference[:, :2], actual[:, :2], reference_velocity[:, :2])
         out["contour_error_eq_4_95_mm_max"] = float(np.max(np.abs(eps_c)))
     return out
+
+
+def program_metrics(segments, segment, tool_reference, tool_position, sample_time: float, feeds=None) -> dict:
+    """The per-segment table of a part program's run.
+
+    segments : the schedule's per-segment records (FeedDocument.program["segments"]); segment :
+    (N,) index of the segment each sample is in; tool_reference, tool_position : (N, 3) commanded
+    and actual tool tip [mm]; feeds : programmed feed per segment [mm/s] (None: unprogrammed).
+    Per segment: kind, motion, source lines, length [mm], programmed feed [mm/s], time [s] (from
+    the schedule), samples, max tool-tip tracking error and max contour error (distance to the
+    commanded path) [mm] of its samples.
+    """
+    segment = np.asarray(segment, dtype=int)
+    n = len(segments)
+    tracking = np.linalg.norm(np.asarray(tool_reference) - np.asarray(tool_position), axis=1)
+    contour = polyline_distance(tool_reference, tool_position)
+    counts = np.bincount(segment, minlength=n)
+    worst_tracking, worst_contour = np.zeros(n), np.zeros(n)
+    np.maximum.at(worst_tracking, segment, tracking)
+    np.maximum.at(worst_contour, segment, contour)
+    rows = []
+    for i, seg in enumerate(segments):
+        lines = list(seg.get("source_lines") or [])
+        rows.append({"segment": i, "kind": seg["kind"], "motion": seg["motion"],
+                     "lines": [lines[0], lines[-1]] if lines else [],
+                     "length_mm": float(seg["s_end"] - seg["s_start"]),
+                     "feed_mm_s": None if feeds is None else feeds[i],
+                     "time_s": float(seg["t_end"] - seg["t_start"]), "samples": int(counts[i]),
+                     "tracking_error_mm_max": float(worst_tracking[i]) if counts[i] else None,
+                     "contour_error_mm_max": float(worst_contour[i]) if counts[i] else None})
+    cutting = [r for r in rows if r["motion"] == "feed" and r["samples"]]
+    return {"segments": rows, "n_segments": n, "rapids": sum(r["motion"] == "rapid" for r in rows),
+            "cycle_time_s": float(segments[-1]["t_end"]) if segments else 0.0,
+            "cutting_contour_error_mm_max": max((r["contour_error_mm_max"] for r in cutting), default=0.0),
+            "sample_time_s": float(sample_time)}

@@ -16,10 +16,11 @@ from nurbs_cnc.core.control import build_axes
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.pipeline.axis_reference import AxisReferenceStage
 from nurbs_cnc.pipeline.config import RunConfig
-from nurbs_cnc.pipeline.metrics import run_metrics
+from nurbs_cnc.pipeline.metrics import program_metrics, run_metrics
+from nurbs_cnc.pipeline.part_run import PartProgramRun
 from nurbs_cnc.pipeline.plant import PlantStage, ToolStateStage, tool_kinematics
 from nurbs_cnc.pipeline.program import RunProgram
-from nurbs_cnc.pipeline.reference import ReferenceStage, transport_poses
+from nurbs_cnc.pipeline.reference import ProgramReferenceStage, ReferenceStage, transport_poses
 from nurbs_cnc.pipeline.servo import ServoStage
 
 __all__ = ["OfflineResult", "build_stages", "run_offline"]
@@ -38,7 +39,8 @@ class OfflineResult:
     _acceleration): IK output and its central differences; measured(_velocity): encoder and
     velocity estimate the servos saw; actual(_velocity): true axis state; effort: DAC output
     held over [t_k, t_k+1) [V]; tool_position / tool_axis: FK of the true axes; final_actual:
-    true axis positions at t_N, after the last effort.
+    true axis positions at t_N, after the last effort; segment (part programs only): the index
+    of the program segment each sample is in.
     """
 
     axis_names: tuple
@@ -63,12 +65,19 @@ class OfflineResult:
         return npz, summary
 
 
-def build_stages(program: RunProgram, config: RunConfig):
+def reference_stage(program: RunProgram | PartProgramRun, config: RunConfig) -> ReferenceStage:
+    """The interpolator stage of a toolpath run or of a whole part program's run."""
+    ts = program.machine.sample_time
+    if isinstance(program, PartProgramRun):
+        return ProgramReferenceStage(program.interpolator(), program.profile, ts, settle_time=config.settle_time)
+    return ReferenceStage(program.toolpath, program.fcp, program.profile, ts, settle_time=config.settle_time)
+
+
+def build_stages(program: RunProgram | PartProgramRun, config: RunConfig):
     """(reference, axis_reference, servos, plant, tool_state, analyses) for ``program``."""
     machine = program.machine
-    kin = tool_kinematics(machine, program.toolpath)
-    reference = ReferenceStage(program.toolpath, program.fcp, program.profile, machine.sample_time,
-                               settle_time=config.settle_time)
+    kin = tool_kinematics(machine, program.document if isinstance(program, PartProgramRun) else program.toolpath)
+    reference = reference_stage(program, config)
     axes = build_axes(machine, config.controller_spec(), quantize=config.quantize)
     axis_reference = AxisReferenceStage(kin, machine.sample_time, reference.n_samples, branch=config.branch,
                                         check_strokes=config.check_strokes)
@@ -79,16 +88,19 @@ def build_stages(program: RunProgram, config: RunConfig):
     return reference, axis_reference, servos, plant, tool, analyses
 
 
-def run_offline(program: RunProgram, config: RunConfig) -> OfflineResult:
-    """Run the whole chain for ``program`` (see :func:`nurbs_cnc.pipeline.prepare_program`)."""
+def run_offline(program: RunProgram | PartProgramRun, config: RunConfig) -> OfflineResult:
+    """Run the whole chain for ``program`` (see :func:`nurbs_cnc.pipeline.prepare_program`,
+    :func:`nurbs_cnc.pipeline.prepare_part_program`)."""
     started = _time.perf_counter()
     reference, axis_stage, servos, plant, tool, analyses = build_stages(program, config)
     N, n = reference.n_samples, len(servos)
-    t, s, u, C, O = [], [], [], [], []
+    t, s, u, C, O, segment = [], [], [], [], [], []
     chunks = []
     for block in reference.blocks():
         tips, axes = transport_poses(block)
         t.append(block.t), s.append(block.s), u.append(block.u), C.append(tips), O.append(axes)
+        if block.segment is not None:
+            segment.append(block.segment)
         chunk = axis_stage.push(block.k0, tips, axes)
         if chunk is not None:
             chunks.append(chunk)
@@ -122,17 +134,29 @@ def run_offline(program: RunProgram, config: RunConfig) -> OfflineResult:
         "measured": meas, "measured_velocity": meas_v, "actual": act, "actual_velocity": act_v, "effort": eff,
         "tool_position": tool_C, "tool_axis": tool_O, "final_actual": np.array(sample.true_position),
     }
+    if segment:
+        series["segment"] = np.concatenate(segment)
     metrics = run_metrics(machine=program.machine, time=series["time"], axis_reference=q_ref, actual=act,
                           effort=eff, tool_reference=series["tool_reference"],
                           tool_reference_axis=series["tool_reference_axis"], tool_position=tool_C, tool_axis=tool_O,
                           reference_velocity=v_ref)
     metrics["feed"] = {"duration_s": program.profile.duration, "length_mm": program.profile.length,
                        "motion_samples": reference.n_motion, "settle_samples": N - reference.n_motion,
-                       "fcp_segments": program.fcp.n_segments}
+                       "fcp_segments": _fcp_segments(program)}
+    if isinstance(program, PartProgramRun):
+        metrics["program"] = program_metrics(program.segments, series["segment"], series["tool_reference"],
+                                             tool_C, program.machine.sample_time,
+                                             feeds=[seg.feed for seg in program.program.segments])
     metrics["loops"] = {name: _loop_summary(a) for name, a in analyses.items()}
     metrics["compute_time_s"] = _time.perf_counter() - started
     metrics["lockstep_time_s"] = lockstep_s
     return OfflineResult(tuple(program.machine.axis_names), series, metrics, config.to_dict())
+
+
+def _fcp_segments(program) -> int:
+    if isinstance(program, PartProgramRun):
+        return int(sum(seg.fcp.n_segments for seg in program.program.segments if seg.fcp is not None))
+    return program.fcp.n_segments
 
 
 def _loop_summary(analysis) -> dict:

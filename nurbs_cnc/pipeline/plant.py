@@ -9,7 +9,7 @@ from nurbs_cnc.core.control.plant import DrivePlant
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.core.kinematics import kinematics_for_path
 from nurbs_cnc.core.kinematics.base import KinematicModel
-from nurbs_cnc.io.toolpath_document import ToolpathDocument
+from nurbs_cnc.io.program_document import ProgramDocument
 from nurbs_cnc.pipeline.blocks import BLOCK
 
 __all__ = ["JointSample", "PlantStage", "ToolStateStage", "tool_kinematics"]
@@ -105,10 +105,16 @@ class ToolStateStage:
         return k0, pose.C, pose.O
 
 
-def tool_kinematics(machine, toolpath: ToolpathDocument | str | None) -> KinematicModel:
-    """The kinematics whose forward map is the tool state of a run of ``toolpath`` (a document, its
-    JSON text as on the ``toolpath`` topic, or None): an X-Y table's tool is at the program's
-    height (:func:`nurbs_cnc.core.kinematics.kinematics_for_path`)."""
+def tool_kinematics(machine, toolpath) -> KinematicModel:
+    """The kinematics whose forward map is the tool state of a run of ``toolpath`` (a toolpath or
+    program document, its JSON text as on the ``toolpath`` topic, or None): an X-Y table's tool
+    is at the program's height (:func:`nurbs_cnc.core.kinematics.kinematics_for_path`; a part
+    program's height is its first segment's, and the inverse kinematics refuses one that leaves
+    it)."""
     if isinstance(toolpath, str):
-        toolpath = ToolpathDocument.from_json(toolpath)
-    return kinematics_for_path(machine, None if toolpath is None else toolpath.spline())
+        toolpath = ProgramDocument.from_json(toolpath)
+    if isinstance(toolpath, ProgramDocument):
+        spline = toolpath.program.segments[0].spline
+    else:
+        spline = None if toolpath is None else toolpath.spline()
+    return kinematics_for_path(machine, spline)

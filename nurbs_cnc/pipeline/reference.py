@@ -19,7 +19,7 @@ from nurbs_cnc.core.kinematics.quaternion import axis_from_quaternion, quaternio
 from nurbs_cnc.io.toolpath_document import ToolpathDocument
 from nurbs_cnc.pipeline.blocks import BLOCK, block_count, block_span
 
-__all__ = ["ReferenceBlock", "ReferenceStage", "transport_poses"]
+__all__ = ["ProgramReferenceStage", "ReferenceBlock", "ReferenceStage", "transport_poses"]
 
 _VERTICAL = (0.0, 0.0, 1.0)
 
@@ -28,7 +28,8 @@ _VERTICAL = (0.0, 0.0, 1.0)
 class ReferenceBlock:
     """Samples k0..k0+n-1: t (n,) [s], s (n,) [mm], u (n,), position (n, 3) tool tip [mm] (z = 0
     for a planar toolpath), axis (n, 3) unit tool axis, quaternion (n, 4) (x, y, z, w) of the
-    pose message (minimal rotation taking +z to the axis)."""
+    pose message (minimal rotation taking +z to the axis); for a part program, segment (n,) the
+    index of the segment each sample lies in and source_line (n,) its first program line."""
 
     k0: int
     t: np.ndarray
@@ -37,6 +38,8 @@ class ReferenceBlock:
     position: np.ndarray
     axis: np.ndarray
     quaternion: np.ndarray
+    segment: np.ndarray | None = None
+    source_line: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -68,19 +71,22 @@ class ReferenceStage:
 
     def __init__(self, toolpath: ToolpathDocument, fcp: FeedCorrectionPolynomial, profile: FeedProfile,
                  sample_time: float, *, settle_time: float = 0.1, block: int = BLOCK):
+        self._timing(profile, sample_time, settle_time, block)
+        self.toolpath = toolpath
+        self.spline = toolpath.spline()
+        self.fcp = fcp
+        self.has_orientation = self.spline.has_orientation
+
+    def _timing(self, profile, sample_time: float, settle_time: float, block: int) -> None:
         if not (isinstance(sample_time, (int, float)) and math.isfinite(sample_time) and sample_time > 0):
             raise InputError(f"sample time must be finite and > 0 s, got {sample_time!r}")
         if not (math.isfinite(settle_time) and settle_time >= 0):
             raise InputError(f"settle time must be finite and >= 0 s, got {settle_time!r}")
-        self.toolpath = toolpath
-        self.spline = toolpath.spline()
-        self.fcp = fcp
         self.profile = profile
         self.sample_time = float(sample_time)
         self.block_size = int(block)
         self.n_motion = int(math.ceil(profile.duration / self.sample_time - 1e-9)) + 1
         self.n_samples = self.n_motion + int(round(settle_time / self.sample_time))
-        self.has_orientation = self.spline.has_orientation
 
     def replan(self, profile, n_samples: int) -> None:
         """Use ``profile`` (a FeedProfile or a feed_hold.FeedTimeline that agrees with the old one
@@ -116,3 +122,33 @@ class ReferenceStage:
     def blocks(self):
         for b in range(self.n_blocks):
             yield self.block(b)
+
+
+class ProgramReferenceStage(ReferenceStage):
+    """Tool reference of a whole part program in one cycle start, in the same aligned blocks.
+
+    Parameters
+    ----------
+    interpolator : core.interpolation.ProgramInterpolator (the program, its breaks and stops)
+    profile : FeedProfile over the program's global displacement
+    sample_time, settle_time, block : as :class:`ReferenceStage`
+
+    Per sample: s_k = s(t_k), then the segment holding s_k, its FCP and its pose
+    (:meth:`ProgramInterpolator.interpolate`); every block says which segment and source line
+    each sample is in.
+    """
+
+    def __init__(self, interpolator, profile: FeedProfile, sample_time: float, *, settle_time: float = 0.1,
+                 block: int = BLOCK):
+        self._timing(profile, sample_time, settle_time, block)
+        self.interpolator = interpolator
+        self.has_orientation = any(seg.spline.has_orientation for seg in interpolator.program.segments)
+
+    def block(self, b: int) -> ReferenceBlock:
+        k0, k1 = block_span(b, self.n_samples, self.block_size)
+        k = np.arange(k0, k1)
+        t = k * self.sample_time
+        ref = self.interpolator.interpolate(self.profile.s(t))
+        quat = np.array([quaternion_from_axis(*o) for o in ref.orientation.tolist()]).reshape(-1, 4)
+        return ReferenceBlock(k0, t, ref.s, ref.u, ref.position, ref.orientation, quat, ref.segment,
+                              ref.source_line)

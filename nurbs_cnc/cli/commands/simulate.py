@@ -1,6 +1,7 @@
-"""``nurbs-cnc simulate``: the offline closed-loop run (no ROS): toolpath -> feed schedule ->
-FCP interpolation -> IK -> per-axis servo loops against the drive plants -> FK, written as
-time series (npz) and a metrics summary (json).
+"""``nurbs-cnc simulate``: the offline closed-loop run (no ROS): toolpath or part program -> feed
+schedule -> FCP interpolation -> IK -> per-axis servo loops against the drive plants -> FK,
+written as time series (npz) and a metrics summary (json). A part program (G-code, APT/CLDATA)
+runs all its segments in one cycle start and gets a per-segment table.
 """
 from __future__ import annotations
 
@@ -36,7 +37,8 @@ def run_config(args, command: str = "simulate"):
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser("simulate", help=HELP, description=__doc__)
-    parser.add_argument("toolpath", help="toolpath JSON document, built-in example name, or CL file")
+    parser.add_argument("toolpath", help="toolpath or program JSON document, built-in example name, CL file, "
+                                         "or NC program (G-code .nc/.ngc/.tap, APT/CLDATA .apt/.cls/.txt)")
     add_run_arguments(parser, "simulate")
     parser.add_argument("-o", "--output", required=True, help="directory for timeseries.npz and metrics.json")
     parser.add_argument("--report", default=None, metavar="DIR",
@@ -49,30 +51,37 @@ def register(subparsers) -> None:
 def _handler(args) -> int:
     from nurbs_cnc.analysis.metrics import LIMIT_TOLERANCE_PCT
     from nurbs_cnc.core.machine import load_machine
-    from nurbs_cnc.pipeline import prepare_program, run_offline
-    from nurbs_cnc.pipeline.inputs import load_toolpath
+    from nurbs_cnc.io.program_document import ProgramDocument
+    from nurbs_cnc.pipeline import prepare_part_program, prepare_program, run_offline
+    from nurbs_cnc.pipeline.inputs import load_run_input
 
     config = run_config(args)
     machine = load_machine(config.machine)           # once: G-code A/C words, the schedule, the run
-    toolpath = load_toolpath(args.toolpath, machine=machine)
-    program = prepare_program(toolpath, config, machine=machine)
+    document = load_run_input(args.toolpath, machine=machine,
+                              warn=None if args.json else lambda w: print(f"warning: {w}", file=sys.stderr))
+    if isinstance(document, ProgramDocument):
+        program = prepare_part_program(document, config, machine=machine)
+    else:
+        program = prepare_program(document, config, machine=machine)
     result = run_offline(program, config)
     npz, summary = result.save(args.output)
     m = result.metrics
+    name = document.source.get("id")
     if args.report:
         from nurbs_cnc.analysis.data import RunData          # the report's modules only when asked for
         from nurbs_cnc.analysis.report import write_report
 
-        written = write_report(RunData.from_offline(result, program), args.report,
-                               title=f"{toolpath.source.get('id')} (offline)")
+        written = write_report(RunData.from_offline(result, program), args.report, title=f"{name} (offline)")
         if not args.json:
             print(written.summary())
     if args.json:
         json.dump(m, sys.stdout, indent=2, default=str)
         sys.stdout.write("\n")
         return 0
-    print(f"{toolpath.source.get('id')} on {config.machine}: {m['samples']} samples, "
+    print(f"{name} on {config.machine}: {m['samples']} samples, "
           f"feed {m['feed']['duration_s']:.4f} s over {m['feed']['length_mm']:.3f} mm")
+    if "program" in m:
+        print(program_table(m["program"]))
     for name, e in m["axis_tracking_error"].items():
         print(f"  axis {name}: max tracking error {e['max']:.6g} {e['unit']} (rms {e['rms']:.3g})")
     print(f"  tool tip tracking error max {m['tool_tip_tracking_error_um_max']:.3f} um; contour error max "
@@ -88,3 +97,27 @@ def _handler(args) -> int:
     print(f"  final tool tip error {m['final_tool_tip_error_mm'] * 1e3:.3f} um")
     print(f"wrote {npz} and {summary}")
     return 0
+
+
+def program_table(summary: dict, limit: int = 40) -> str:
+    """The per-segment table of a part program's run (metrics["program"]) as text; the first
+    ``limit`` segments and the one with the largest contour error."""
+    rows = summary["segments"]
+    head = f"  {'seg':>4} {'kind':<8} {'lines':<11} {'length mm':>10} {'feed mm/s':>9} {'time s':>8} " \
+           f"{'track um':>9} {'contour um':>10}"
+    shown = rows[:limit]
+    worst = max(rows, key=lambda r: r["contour_error_mm_max"] or 0.0)
+    if worst not in shown:
+        shown = shown + [worst]
+    lines = [f"  {summary['n_segments']} segments ({summary['rapids']} rapids), cycle {summary['cycle_time_s']:.4f} s",
+             head]
+    for r in shown:
+        span = "-".join(str(x) for x in dict.fromkeys(r["lines"])) or "-"
+        feed = "-" if r["feed_mm_s"] is None else f"{r['feed_mm_s']:.2f}"
+        track = "-" if r["tracking_error_mm_max"] is None else f"{r['tracking_error_mm_max'] * 1e3:.3f}"
+        contour = "-" if r["contour_error_mm_max"] is None else f"{r['contour_error_mm_max'] * 1e3:.3f}"
+        lines.append(f"  {r['segment']:>4} {r['kind']:<8} {span:<11} {r['length_mm']:>10.3f} {feed:>9} "
+                     f"{r['time_s']:>8.4f} {track:>9} {contour:>10}")
+    if len(shown) < len(rows):
+        lines.append(f"  ... {len(rows) - len(shown)} more in metrics.json")
+    return "\n".join(lines)
