@@ -18,6 +18,9 @@ def constraint_curve_of(data: RunData):
     """(ConstraintCurve or None, note or None) for ``data``'s toolpath, feed limits and machine."""
     if data.toolpath is None or data.feed is None or not data.feed.limits:
         return None, "constraint curve not drawn: the run carries no toolpath or no feed limits"
+    if data.program is not None:
+        return None, ("constraint curve not drawn for a part program (one curve per segment); the program "
+                      "figure shows the segments and the feed figure the planned feed")
     limits = dict(data.feed.limits)
     try:
         feed_limits = FeedLimits(V_max=limits["V_max"], A_max=limits["A_max"], J_max=limits["J_max"],

@@ -91,7 +91,10 @@ class RunData:
     tool_position / tool_axis : forward kinematics of the actual axes (N, 3).
     s : commanded displacement s(t_k) [mm] (N,) or None (no feed profile).
     wall_time : receive time of each sample's joint state [s] (N,) or None (offline).
-    toolpath, feed : the run's ToolpathDocument / FeedDocument, when known.
+    segment : index of the part-program segment each sample is in (N,) int, or None (a single
+        toolpath, or a bag that does not say).
+    toolpath, feed : the run's ToolpathDocument (a ProgramDocument for a part program) /
+        FeedDocument, when known.
     run_states : node -> its last run-state document; diagnostics : the /diagnostics statuses.
     coverage : how much of the run the arrays hold; source : where they come from; config :
     the run configuration when known; notes : caveats of the extraction.
@@ -112,6 +115,7 @@ class RunData:
     measured: np.ndarray | None = None
     s: np.ndarray | None = None
     wall_time: np.ndarray | None = None
+    segment: np.ndarray | None = None
     toolpath: Any = None
     feed: Any = None
     run_states: dict = field(default_factory=dict)
@@ -138,6 +142,16 @@ class RunData:
                                  f"axes {self.machine.axis_names}), got {value.shape}")
             object.__setattr__(self, name, value)
         object.__setattr__(self, "time", np.asarray(self.time, dtype=float))
+        if self.segment is not None:
+            segment = np.asarray(self.segment)
+            if segment.shape != (N,) or not np.issubdtype(segment.dtype, np.integer):
+                raise InputError(f"run data: segment must be ({N},) integers, got {segment.shape} {segment.dtype}")
+            object.__setattr__(self, "segment", segment)
+
+    @property
+    def program(self):
+        """The part program (core.program.Program) of a program run, else None."""
+        return getattr(self.toolpath, "program", None)
 
     @property
     def n_samples(self) -> int:
@@ -155,7 +169,9 @@ class RunData:
     def from_offline(cls, result, program=None) -> "RunData":
         """From an :class:`nurbs_cnc.pipeline.OfflineResult` (and its RunProgram, for the
         documents and the machine); the machine comes from ``result.config`` otherwise."""
-        if program is not None:
+        if program is not None and hasattr(program, "feed"):            # a PartProgramRun
+            machine, toolpath, feed = program.machine, program.document, program.feed
+        elif program is not None:
             machine, toolpath = program.machine, program.toolpath
             limits = feed_limits(machine, RunConfig.from_mapping(result.config)).to_dict() if result.config else None
             feed = FeedDocument(profile=program.profile, schedule=program.schedule or None, limits=limits,
@@ -168,6 +184,6 @@ class RunData:
                    effort=result.effort, tool_reference=result.tool_reference,
                    tool_reference_axis=result.tool_reference_axis, tool_position=result.tool_position,
                    tool_axis=result.tool_axis, actual_source="plant", measured=result.measured, s=result.s,
-                   toolpath=toolpath, feed=feed, coverage=Coverage(samples=int(result.time.size),
+                   segment=result.series.get("segment"), toolpath=toolpath, feed=feed, coverage=Coverage(samples=int(result.time.size),
                                                                    expected_samples=int(result.time.size)),
                    source="offline pipeline", config=dict(result.config))

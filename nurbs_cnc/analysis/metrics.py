@@ -22,7 +22,7 @@ from nurbs_cnc.analysis.data import Coverage, RunData
 from nurbs_cnc.core.control.contour import contour_error
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.core.interpolation.fluctuation import FeedFluctuation, feed_fluctuation
-from nurbs_cnc.pipeline.metrics import polyline_distance, run_metrics
+from nurbs_cnc.pipeline.metrics import polyline_distance, program_metrics, run_metrics
 
 __all__ = ["CycleTime", "Derivatives", "FeedMetrics", "LimitViolation", "RealTime", "RunMetrics",
            "axis_derivatives", "compute_metrics", "cycle_time", "feed_metrics", "limit_violations", "real_time"]
@@ -267,6 +267,8 @@ class RunMetrics:
     cycle, feed (None without a feed profile), violations, realtime (None offline), coverage.
     notes : what could not be computed, and why.
     limit_tolerance_pct : how far over a limit a sample must be to count as a violation [%].
+    program : the per-segment table of a part program's run (pipeline.metrics.program_metrics),
+        None for a single toolpath.
     """
 
     base: dict
@@ -279,6 +281,7 @@ class RunMetrics:
     actual_source: str
     notes: tuple[str, ...] = field(default_factory=tuple)
     limit_tolerance_pct: float = 0.0
+    program: dict | None = None
 
     def to_dict(self) -> dict:
         """base's keys, plus cycle_time, feed_fluctuation, limit_violations, peak_times,
@@ -288,12 +291,37 @@ class RunMetrics:
                 "limit_violations": [v.to_dict() for v in self.violations],
                 "limit_tolerance_pct": self.limit_tolerance_pct, "peak_times": self.peak_times,
                 "real_time": None if self.realtime is None else self.realtime.to_dict(),
-                "coverage": self.coverage.to_dict(), "actual_source": self.actual_source, "notes": list(self.notes)}
+                "coverage": self.coverage.to_dict(), "actual_source": self.actual_source, "notes": list(self.notes),
+                **({} if self.program is None else {"program": self.program})}
 
 
 def tracking_error(data: RunData) -> np.ndarray:
     """Axis tracking error E = reference - actual (N, n)."""
     return data.axis_reference - data.actual
+
+
+def sample_segments(data: RunData) -> np.ndarray | None:
+    """The program segment of every sample: recorded, or from the commanded s and the feed
+    document's breaks (a sample on a junction belongs to the segment it starts); None for a run
+    that is no part program."""
+    if data.segment is not None:
+        return data.segment
+    if data.feed is None or getattr(data.feed, "program", None) is None or data.s is None:
+        return None
+    breaks = np.asarray(data.feed.program["breaks"], dtype=float)
+    return np.clip(np.searchsorted(breaks, data.s, side="right") - 1, 0, breaks.size - 2)
+
+
+def program_table(data: RunData) -> dict | None:
+    """The per-segment table (:func:`~nurbs_cnc.pipeline.metrics.program_metrics`) of a part
+    program's run, None otherwise."""
+    segment = sample_segments(data)
+    if segment is None:
+        return None
+    program = data.program
+    feeds = None if program is None else [seg.feed for seg in program.segments]
+    return program_metrics(data.feed.program["segments"], segment, data.tool_reference, data.tool_position,
+                           data.sample_time, feeds=feeds)
 
 
 def contour_distance(data: RunData) -> np.ndarray:
@@ -334,4 +362,4 @@ def compute_metrics(data: RunData, *, settle_tolerance_mm: float = 1e-3,
     return RunMetrics(base=base, peak_times=peaks, cycle=cycle_time(data, settle_tolerance_mm), feed=feed,
                       violations=limit_violations(data.actual, data.machine, float(t[0]), limit_tolerance_pct),
                       realtime=real_time(data), coverage=data.coverage, actual_source=data.actual_source,
-                      notes=tuple(notes), limit_tolerance_pct=float(limit_tolerance_pct))
+                      notes=tuple(notes), limit_tolerance_pct=float(limit_tolerance_pct), program=program_table(data))

@@ -6,7 +6,9 @@
 * ``axes.png``     per axis velocity, acceleration and jerk of the actual motion against the
                    limits, violations marked (Fig. 4.19, 4.25);
 * ``errors.png``   axis tracking errors and the contour error (Eq. 4.95), or for five axes the
-                   tool-tip and orientation errors (Fig. 4.26, 4.28).
+                   tool-tip and orientation errors (Fig. 4.26, 4.28);
+* ``program.png``  a part program's segments in X-Y and X-Z (cuts solid, rapids dashed, stops
+                   marked) with the actual tool path (part programs only).
 
 Figures are drawn on ``matplotlib.figure.Figure`` objects with the Agg canvas, never through
 pyplot, so drawing touches no global backend state.
@@ -25,9 +27,12 @@ from nurbs_cnc.core.feed import CONSTRAINTS
 
 # matplotlib is an optional extra (`pip install 'nurbs_cnc[plot]'`): imported where a figure is drawn.
 
-__all__ = ["FIGURES", "MissingPlotExtra", "plot_run", "require_matplotlib"]
+__all__ = ["FIGURES", "PROGRAM_FIGURE", "MissingPlotExtra", "plot_program", "plot_run", "require_matplotlib"]
 
 FIGURES = ("path", "feed", "axes", "errors")
+PROGRAM_FIGURE = "program"
+#: Samples per segment of the program figure (segments are drawn from their own NURBS).
+_SEGMENT_SAMPLES = 64
 _DPI = 110
 
 
@@ -232,11 +237,47 @@ def plot_errors(data: RunData, metrics: RunMetrics, path: Path) -> Path:
     return _save(fig, path)
 
 
+def _segment_points(segment) -> np.ndarray:
+    u = np.linspace(*segment.spline.domain, _SEGMENT_SAMPLES if segment.kind in ("arc", "fitted") else 2)
+    points = segment.spline.position(u)
+    return np.column_stack([points, np.zeros(len(u))]) if points.shape[1] == 2 else points
+
+
+def plot_program(data: RunData, program, path: Path) -> Path:
+    """The program as programmed, each segment from its own NURBS: cuts solid, rapids dashed,
+    stop junctions dotted; the actual tool path over it (X-Y and X-Z)."""
+    fig = _figure(12, 5.5)
+    views = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.4, 1]})
+    stops = [j.kind == "stop" for j in program.junctions]
+    ends = np.array([seg.end_points()[1] for seg, stop in zip(program.segments, stops) if stop]).reshape(-1, 3)
+    for ax, (i, j), label in zip(views, ((0, 1), (0, 2)), ("X-Y", "X-Z")):
+        drawn = set()
+        for segment in program.segments:
+            points = _segment_points(segment)
+            rapid = segment.motion == "rapid"
+            name = "rapid (G0)" if rapid else "cut"
+            ax.plot(points[:, i], points[:, j], color="C1" if rapid else "0.25", lw=0.8 if rapid else 1.3,
+                    ls="--" if rapid else "-", label=None if name in drawn else name, zorder=2)
+            drawn.add(name)
+        if ends.size:
+            ax.plot(ends[:, i], ends[:, j], ".", color="C3", ms=4, label="stop", zorder=3)
+        ax.plot(data.tool_position[:, i], data.tool_position[:, j], color="C0", lw=0.6, alpha=0.6, label="actual",
+                zorder=1)
+        ax.set(title=f"program ({label}): {len(program.segments)} segments", xlabel="xyz"[i] + " [mm]",
+               ylabel="xyz"[j] + " [mm]", aspect="equal")
+        ax.legend(loc="upper right", fontsize=7)
+    return _save(fig, path)
+
+
 def plot_run(data: RunData, metrics: RunMetrics, directory, curve=None) -> dict[str, Path]:
-    """Draw every figure into ``directory``; returns name -> PNG path (names in :data:`FIGURES`)."""
+    """Draw every figure into ``directory``; returns name -> PNG path (names in :data:`FIGURES`,
+    and :data:`PROGRAM_FIGURE` for a part program)."""
     require_matplotlib()
     out = Path(directory)
-    return {"path": plot_path(data, metrics, out / "path.png"),
-            "feed": plot_feed(data, metrics, curve, out / "feed.png"),
-            "axes": plot_axes(data, metrics, out / "axes.png"),
-            "errors": plot_errors(data, metrics, out / "errors.png")}
+    figures = {"path": plot_path(data, metrics, out / "path.png"),
+               "feed": plot_feed(data, metrics, curve, out / "feed.png"),
+               "axes": plot_axes(data, metrics, out / "axes.png"),
+               "errors": plot_errors(data, metrics, out / "errors.png")}
+    if data.program is not None:
+        figures[PROGRAM_FIGURE] = plot_program(data, data.program, out / "program.png")
+    return figures

@@ -116,6 +116,27 @@ def _feed(metrics: RunMetrics) -> list[str]:
     return lines + _table(["feed of", "max %", "mean %", "max % on cruise segments"], rows)
 
 
+def _program(metrics: RunMetrics) -> list[str]:
+    """The per-segment table of a part program's run (the first MAX_LISTED rows)."""
+    table = metrics.program
+    lines = ["## Program segments", "",
+             f"{table['n_segments']} segments ({table['rapids']} rapids) in one cycle start, "
+             f"{number(table['cycle_time_s'])} s scheduled; largest contour error while cutting "
+             f"{number(table['cutting_contour_error_mm_max'] * 1e3)} um.", ""]
+    rows = []
+    for r in table["segments"][:MAX_LISTED]:
+        lines_span = "-".join(str(n) for n in dict.fromkeys(r["lines"])) or "-"
+        rows.append([str(r["segment"]), r["kind"], lines_span, number(r["length_mm"]),
+                     "-" if r["feed_mm_s"] is None else number(r["feed_mm_s"]), number(r["time_s"]),
+                     "-" if r["tracking_error_mm_max"] is None else number(r["tracking_error_mm_max"] * 1e3),
+                     "-" if r["contour_error_mm_max"] is None else number(r["contour_error_mm_max"] * 1e3)])
+    lines += _table(["segment", "kind", "source lines", "length [mm]", "programmed feed [mm/s]", "time [s]",
+                     "max tracking [um]", "max contour [um]"], rows)
+    if len(table["segments"]) > MAX_LISTED:
+        lines += ["", f"{len(table['segments']) - MAX_LISTED} more segments in metrics.json."]
+    return lines
+
+
 def render_summary(data: RunData, metrics: RunMetrics, figures: dict[str, Path] | None = None,
                    title: str | None = None) -> str:
     """The Markdown text; ``figures`` name -> PNG path (linked relative to the summary)."""
@@ -134,6 +155,8 @@ def render_summary(data: RunData, metrics: RunMetrics, figures: dict[str, Path] 
                       f"{number(cycle.settling_s)} s" if cycle.settling_s is not None else "not settled",
                       f"{number(cycle.run_s)} s"]])
     lines += [""] + _feed(metrics) + [""] + _errors(data, metrics) + [""] + _limits(data, metrics) + [""]
+    if metrics.program is not None:
+        lines += _program(metrics) + [""]
     lines += ["## Real time", ""]
     rt = metrics.realtime
     if rt is None:
