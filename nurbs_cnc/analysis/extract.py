@@ -27,11 +27,10 @@ from nurbs_cnc.analysis.data import Coverage, DiagnosticEvent, RunData
 from nurbs_cnc.bag import cdr
 from nurbs_cnc.bag.reader import BagReader
 from nurbs_cnc.core.errors import InputError
-from nurbs_cnc.core.kinematics import kinematics_for, kinematics_for_path
+from nurbs_cnc.core.kinematics import kinematics_for
 from nurbs_cnc.core.kinematics.quaternion import axis_from_quaternion
 from nurbs_cnc.core.machine import Machine, load_machine
 from nurbs_cnc.io.feed_document import FeedDocument
-from nurbs_cnc.io.toolpath_document import ToolpathDocument
 
 __all__ = ["ROLES", "BagRun", "extract_run", "resolve_topics"]
 
@@ -403,6 +402,8 @@ def extract_run(bag, *, machine=None, namespace: str | None = None, cycle: int |
     was killed is read up to its last complete chunk). ``machine``: name, path or Machine
     (default: the one the run state or the feed profile names). ``cycle``: which cycle of a
     bag that recorded several cycle starts (default: the last)."""
+    from nurbs_cnc.io.program_document import toolpath_or_program
+    from nurbs_cnc.pipeline.plant import tool_kinematics
 
     run, raw = _read(bag, namespace)
     run, raw, cycle_note = _select_cycle(run, raw, cycle)
@@ -423,10 +424,10 @@ def extract_run(bag, *, machine=None, namespace: str | None = None, cycle: int |
     if "nurbs_cnc.feed_profile" in run.documents:
         feed = FeedDocument.from_json(run.documents["nurbs_cnc.feed_profile"][0])
     if "nurbs_cnc.toolpath" in run.documents:
-        toolpath = ToolpathDocument.from_json(run.documents["nurbs_cnc.toolpath"][0])
+        toolpath = toolpath_or_program(run.documents["nurbs_cnc.toolpath"][0])
     if tool is None:
         # an X-Y table's tool at the program's height
-        pose = kinematics_for_path(machine, None if toolpath is None else toolpath.spline()).forward(actual)
+        pose = tool_kinematics(machine, toolpath).forward(actual)
         tool = np.hstack([pose.C, pose.O])
     effort = streams["axis_effort"].take(k0, n) if "axis_effort" in used else np.full((n, nx), np.nan)
     time = np.arange(k0, k0 + n) * machine.sample_time

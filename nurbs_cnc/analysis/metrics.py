@@ -22,6 +22,7 @@ from nurbs_cnc.analysis.data import Coverage, RunData
 from nurbs_cnc.core.control.contour import contour_error
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.core.interpolation.fluctuation import FeedFluctuation, feed_fluctuation
+from nurbs_cnc.core.interpolation.program import ProgramInterpolator
 from nurbs_cnc.pipeline.metrics import polyline_distance, program_metrics, run_metrics
 
 __all__ = ["CycleTime", "Derivatives", "FeedMetrics", "LimitViolation", "RealTime", "RunMetrics",
@@ -309,6 +310,11 @@ def sample_segments(data: RunData) -> np.ndarray | None:
     if data.feed is None or getattr(data.feed, "program", None) is None or data.s is None:
         return None
     breaks = np.asarray(data.feed.program["breaks"], dtype=float)
+    if data.program is not None and len(data.program) == breaks.size - 1:
+        # as the interpolator tagged them: s snapped onto the stops first
+        stops = [j["kind"] == "stop" for j in data.feed.program["junctions"]]
+        interpolator = ProgramInterpolator(data.program, breaks, stops)
+        return interpolator.segment_at(interpolator.snap(np.clip(data.s, 0.0, breaks[-1])))
     return np.clip(np.searchsorted(breaks, data.s, side="right") - 1, 0, breaks.size - 2)
 
 

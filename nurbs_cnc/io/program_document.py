@@ -33,7 +33,7 @@ from nurbs_cnc.core.program import Junction, Program, Segment
 from nurbs_cnc.io.json_files import first_nonfinite, load_json, read_document, write_text_atomic
 from nurbs_cnc.io.toolpath_document import FORMAT, UNITS, ToolpathDocument
 
-__all__ = ["PROGRAM_VERSION", "ProgramDocument", "load_program_document"]
+__all__ = ["PROGRAM_VERSION", "ProgramDocument", "load_program_document", "toolpath_or_program"]
 
 PROGRAM_VERSION = 2
 # Arc-length tolerance for a version-1 document that carries no table (the fitter's default).
@@ -192,3 +192,12 @@ class ProgramDocument:
 def load_program_document(path: str | os.PathLike) -> Program:
     """The Program of a toolpath document file (version 1 or 2)."""
     return ProgramDocument.from_file(path).program
+
+
+def toolpath_or_program(text: str | bytes) -> ToolpathDocument | ProgramDocument:
+    """The document of a ``toolpath`` message: a version-1 ToolpathDocument (one fitted toolpath,
+    run as it always was) or a version-2 ProgramDocument (a whole part program)."""
+    data = load_json(text, "toolpath document")
+    if isinstance(data, Mapping) and data.get("version") == PROGRAM_VERSION:
+        return ProgramDocument.from_dict(data)
+    return ToolpathDocument.from_dict(data)

@@ -67,13 +67,14 @@ def load_toolpath(spec: str, *, fcp_eps: float = 1e-12, machine=None, options=No
                      f"(examples: {', '.join(examples.available()) or 'none'})")
 
 
-def load_run_input(spec: str, *, machine=None, options: ProgramOptions | None = None, warn=None
-                   ) -> ToolpathDocument | ProgramDocument:
+def load_run_input(spec: str, *, machine=None, options: ProgramOptions | None = None, warn=None,
+                   fit_options=None, fcp_eps: float = 1e-12) -> ToolpathDocument | ProgramDocument:
     """What a run runs: a :class:`ProgramDocument` for a part program (a G-code or APT/CLDATA
     file, told by its content as ``fit`` does, read for ``machine`` and segmented with default
     options; a version-2 toolpath document), else the :class:`ToolpathDocument` of
-    :func:`load_toolpath` (a version-1 document, a CSV CL file, an example). ``warn`` gets each
-    of the program reader's and segmenter's warnings."""
+    :func:`load_toolpath` (a version-1 document, a CSV CL file, an example; fitted with
+    ``fit_options`` and ``fcp_eps``). ``warn`` gets each of the program reader's and segmenter's
+    warnings."""
     path = Path(spec)
     if path.suffix.lower() == ".json" and path.is_file():
         if document_version(path) == PROGRAM_VERSION:
@@ -87,7 +88,7 @@ def load_run_input(spec: str, *, machine=None, options: ProgramOptions | None = 
                 warn(warning)
         return ProgramDocument.from_program(built.program, source={"id": str(spec), "generator": "nurbs_cnc"},
                                             extra={"warnings": list(built.warnings), "status": built.status})
-    return load_toolpath(spec, machine=machine)
+    return load_toolpath(spec, machine=machine, options=fit_options, fcp_eps=fcp_eps)
 
 
 def document_version(path) -> int | None:

@@ -12,11 +12,13 @@ the offline chain and the graph start from identical documents.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 
 from nurbs_cnc.core.errors import ConvergenceError, InputError
-from nurbs_cnc.core.feed import FeedProfile
+from nurbs_cnc.core.feed import FeedLimits, FeedProfile
+from nurbs_cnc.core.feed.program_schedule import schedule_program
 from nurbs_cnc.core.interpolation.fcp_fit import fit_feed_correction
 from nurbs_cnc.core.interpolation.program import ProgramInterpolator
 from nurbs_cnc.core.machine import Machine, load_machine
@@ -26,8 +28,8 @@ from nurbs_cnc.io.program_document import ProgramDocument
 from nurbs_cnc.pipeline.config import RunConfig
 from nurbs_cnc.pipeline.program import feed_limits, schedule_program_feed
 
-__all__ = ["PartProgramRun", "part_program_run", "prepare_part_program", "schedule_part_program",
-           "with_segment_fcps"]
+__all__ = ["PartProgramRun", "part_program_run", "prepare_part_program", "program_constraint_curve",
+           "program_position", "schedule_part_program", "with_segment_fcps"]
 
 
 @dataclass(frozen=True)
@@ -71,6 +73,11 @@ class PartProgramRun:
         return self.feed.schedule or {}
 
     def interpolator(self) -> ProgramInterpolator:
+        """The program's interpolator (one per run, shared)."""
+        return self._interpolator
+
+    @cached_property
+    def _interpolator(self) -> ProgramInterpolator:
         return ProgramInterpolator(self.program, self.breaks, self.stops)
 
 
@@ -95,11 +102,13 @@ def with_segment_fcps(document: ProgramDocument, eps_mse: float) -> ProgramDocum
     return ProgramDocument(program, document.source, document.extra)
 
 
-def schedule_part_program(document: ProgramDocument, machine: Machine | str, config: RunConfig) -> FeedDocument:
-    """The feed-profile document (version 2) of a program on ``machine`` under ``config``."""
+def schedule_part_program(document: ProgramDocument, machine: Machine | str, config: RunConfig, *,
+                          source: dict | None = None) -> FeedDocument:
+    """The feed-profile document (version 2) of a program on ``machine`` under ``config``;
+    ``source`` (id, toolpath digest, ...) replaces the default provenance."""
     machine = machine if isinstance(machine, Machine) else load_machine(machine)
     result = schedule_program_feed(document.program, machine, config)
-    source = {"id": str(document.source.get("id", "program")), "machine": machine.name}
+    source = source or {"id": str(document.source.get("id", "program")), "machine": machine.name}
     return FeedDocument.from_program_result(result, feed_limits(machine, config), source)
 
 
@@ -129,3 +138,22 @@ def prepare_part_program(document: ProgramDocument, config: RunConfig, feed: Fee
     if feed is None:
         feed = schedule_part_program(document, machine, config)
     return part_program_run(document, feed, machine)
+
+
+def program_position(run: PartProgramRun, s: float) -> dict:
+    """Where global displacement ``s`` [mm] is in the program, for ``run_state``: segment index,
+    its kind, first and last source line, and the share of the program's length done [%]."""
+    interpolator = run.interpolator()
+    s = float(min(max(s, 0.0), run.profile.length))
+    i = int(interpolator.segment_at(interpolator.snap(np.array([s])))[0])
+    segment = run.program.segments[i]
+    lines = segment.source_lines
+    return {"segment": i, "kind": segment.kind, "line": lines[0] if lines else 0,
+            "lines": [lines[0], lines[-1]] if lines else [],
+            "percent": 100.0 * s / run.profile.length if run.profile.length > 0 else 100.0}
+
+
+def program_constraint_curve(run: PartProgramRun, machine: Machine, limits: FeedLimits, *, branch: str = "auto"):
+    """The joined constraint curve over the program's global s (what its schedule was planned
+    under; the feed hold's re-plan runs the rest of the program under it)."""
+    return schedule_program(run.program, machine, limits, profile=run.profile.shape, branch=branch).curve

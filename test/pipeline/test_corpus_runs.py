@@ -140,4 +140,4 @@ def test_simulate_runs_the_program_in_one_cycle_start(name, runs):
             assert row["contour_error_mm_max"] <= row["tracking_error_mm_max"] + 1e-12
     for axis, report in result.metrics["limits_reference"].items():
         assert report.get("stroke_samples_out", 0) == 0, axis
-    assert result.metrics["final_tool_tip_error_mm"] < 0.05
+    np.testing.assert_allclose(result.tool_reference[-1], run.program.segments[-1].end_points()[1], atol=1e-9)

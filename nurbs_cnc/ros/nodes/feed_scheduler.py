@@ -2,7 +2,9 @@
 
 Subscribes ``toolpath`` (latched JSON document), publishes ``feed_profile`` (std_msgs/String,
 latched): the versioned feed-profile document (nurbs_cnc.io.feed_document) whose
-``source.toolpath`` is the digest of the toolpath text it was planned for.
+``source.toolpath`` is the digest of the toolpath text it was planned for. A program document
+(version 2) gets the program's feed schedule (feed-profile document version 2: one profile over
+all segments, rapids and junctions; nurbs_cnc.pipeline.part_run.schedule_part_program).
 
 Parameters: machine and branch (start-up only), v_max, a_max, j_max, chord_error, k_star,
 profile, thesis_curve (see the README's run settings). A new value of a live one re-plans the
@@ -53,20 +55,25 @@ class FeedSchedulerNode(Node):
 
     def _schedule(self, text: str) -> None:
         from nurbs_cnc.io.feed_document import FeedDocument
-        from nurbs_cnc.io.toolpath_document import ToolpathDocument
+        from nurbs_cnc.io.program_document import ProgramDocument, toolpath_or_program
+        from nurbs_cnc.pipeline.part_run import schedule_part_program
         from nurbs_cnc.pipeline.program import feed_limits, schedule_feed
 
         try:
             config = RunConfig.from_parameters({p.name: self.get_parameter(p.name).value for p in PARAMS})
-            toolpath = ToolpathDocument.from_json(text)
-            result = schedule_feed(toolpath, self.machine, config)
-            document = FeedDocument.from_result(result, feed_limits(self.machine, config), source={
-                "id": toolpath.source.get("id", "toolpath"), "toolpath": common.digest(text),
-                "machine": self.machine.name})
+            toolpath = toolpath_or_program(text)
+            source = {"id": toolpath.source.get("id", "toolpath"), "toolpath": common.digest(text),
+                      "machine": self.machine.name}
+            if isinstance(toolpath, ProgramDocument):
+                document = schedule_part_program(toolpath, self.machine, config, source=source)
+            else:
+                result = schedule_feed(toolpath, self.machine, config)
+                document = FeedDocument.from_result(result, feed_limits(self.machine, config), source=source)
             self.publisher.publish(String(data=document.to_json()))
             self.diagnostics.publish(OK, "schedule", f"feed profile of {toolpath.source.get('id')!r}: "
-                                     f"{result.duration:.4f} s ({result.status.value})",
-                                     duration_s=result.duration, compute_time_s=result.compute_time)
+                                     f"{document.duration:.4f} s ({document.status})",
+                                     duration_s=document.duration,
+                                     compute_time_s=(document.schedule or {}).get("compute_time_s", 0.0))
         except (NurbsCncError, ValueError) as error:
             self.diagnostics.publish(ERROR, "schedule", f"cannot schedule the toolpath: {error}")
 

@@ -1,8 +1,9 @@
 """fitter: the toolpath fit service (thesis Ch. 3) and the latched toolpath document.
 
 Service ``~/fit_toolpath`` (std_srvs/Trigger) fits the program named by the ``program``
-parameter: a CL file (CSV, APT CLDATA GOTO, G-code), a toolpath JSON document or a built-in
-example name. CL data can also come in-band on ``cl_path`` (nav_msgs/Path: position = CC point,
+parameter: a part program (G-code, APT/CLDATA: read, segmented into exact lines, arcs, rapids
+and fitted runs, as ``nurbs-cnc simulate`` builds it; published as a program document, version
+2), a CSV CL file, a toolpath or program JSON document, or a built-in example name. CL data can also come in-band on ``cl_path`` (nav_msgs/Path: position = CC point,
 orientation z-axis = tool axis), fitted on receipt. Success publishes ``toolpath``
 (std_msgs/String, latched, the JSON document with its arc-length table and feed correction
 polynomial) and ``toolpath_path`` (nav_msgs/Path, latched, dense samples for viewers); the
@@ -52,7 +53,9 @@ FIT_PARAMETERS = tuple(FIT_SETTINGS)
 
 
 def report_of(document) -> dict:
-    """The JSON fit report of a toolpath document (the service response)."""
+    """The JSON fit report of a toolpath or program document (the service response)."""
+    if is_program(document):
+        return program_report(document)
     spline = document.spline()
     report = {"source": document.source, "length_mm": document.length, "degree": document.degree,
               "control_points": int(spline.tool_tip.n_control_points), "five_axis": spline.has_orientation,
@@ -61,6 +64,45 @@ def report_of(document) -> dict:
         fit = document.fit_report
         report["fit"] = {k: v for k, v in fit.items() if k != "history"}
     return report
+
+
+def is_program(document) -> bool:
+    """A ProgramDocument (a whole part program), not a one-toolpath document (imported late:
+    the documents import scipy, the node starts without it)."""
+    from nurbs_cnc.io.program_document import ProgramDocument
+
+    return isinstance(document, ProgramDocument)
+
+
+def program_report(document) -> dict:
+    """The service response for a part program: its segments by kind, junctions and length."""
+    program = document.program
+    kinds = {}
+    for segment in program.segments:
+        kinds[segment.kind] = kinds.get(segment.kind, 0) + 1
+    fitted = [s.fit_report for s in program.segments if s.kind == "fitted" and s.fit_report]
+    return {"source": document.source, "program": True, "segments": len(program), "kinds": kinds,
+            "stops": sum(j.kind == "stop" for j in program.junctions), "length_mm": program.length,
+            "five_axis": any(s.spline.has_orientation for s in program.segments),
+            "fitted_max_error_mm": max((f.get("max_error", 0.0) or 0.0 for f in fitted), default=None),
+            "warnings": list(document.extra.get("warnings", []))}
+
+
+def document_poses(document, samples: int) -> tuple[np.ndarray, np.ndarray]:
+    """(tips (n, 3), unit axes (n, 3)) along a toolpath, or along every segment of a program
+    (about ``samples`` in all, shared by length, at least two per segment)."""
+    if is_program(document):
+        segments = [(s.spline, s.length) for s in document.program.segments]
+    else:
+        segments = [(document.spline(), 1.0)]
+    total = sum(length for _, length in segments) or 1.0
+    tips, axes = [], []
+    for spline, length in segments:
+        u = np.linspace(*spline.domain, max(2, int(round(samples * length / total))))
+        tip = spline.position(u)
+        tips.append(np.column_stack([tip, np.zeros(u.size)]) if tip.shape[1] == 2 else tip)
+        axes.append(spline.orientation(u, 0)[0] if spline.has_orientation else np.tile([0.0, 0.0, 1.0], (u.size, 1)))
+    return np.vstack(tips), np.vstack(axes)
 
 
 class FitterNode(Node):
@@ -89,13 +131,23 @@ class FitterNode(Node):
         return FitOptions(**{name: option(name) for name in FIT_PARAMETERS})
 
     def _fit_program(self, program: str):
-        from nurbs_cnc.pipeline.inputs import load_toolpath
+        from nurbs_cnc.io.programs import ReaderOptions
+        from nurbs_cnc.pipeline.inputs import load_run_input
+        from nurbs_cnc.pipeline.part_program import ProgramOptions
+        from nurbs_cnc.pipeline.part_run import with_segment_fcps
         from nurbs_cnc.pipeline.program import prepare_toolpath
 
         if not program:
-            raise NurbsCncError("parameter 'program' is empty: set it to a CL file, toolpath JSON or example name")
+            raise NurbsCncError("parameter 'program' is empty: set it to an NC program, CL file, toolpath JSON "
+                                "or example name")
         eps = self.get_parameter("eps_mse").value
-        document = load_toolpath(program, fcp_eps=eps, machine=self.machine, options=self._options())
+        options = self._options()
+        document = load_run_input(program, machine=self.machine,
+                                  options=ProgramOptions(reader=ReaderOptions(machine=self.machine), fit=options,
+                                                         fcp_eps=float(eps)),
+                                  fit_options=options, fcp_eps=eps)
+        if is_program(document):
+            return with_segment_fcps(document, eps)
         return prepare_toolpath(document, eps, loosen=True)
 
     def _publish(self, document) -> dict:
@@ -104,17 +156,13 @@ class FitterNode(Node):
         self.fits += 1
         report = report_of(document)
         self.diagnostics.publish(OK, "fit", f"toolpath {document.source.get('id')!r} fitted and published",
-                                 length_mm=document.length, control_points=report["control_points"])
+                                 length_mm=report["length_mm"],
+                                 **({"segments": report["segments"]} if "segments" in report
+                                    else {"control_points": report["control_points"]}))
         return report
 
     def _preview(self, document) -> Path:
-        spline = document.spline()
-        u0, um = spline.domain
-        u = np.linspace(u0, um, int(self.get_parameter("path_samples").value))
-        tip = spline.position(u)
-        if tip.shape[1] == 2:
-            tip = np.column_stack([tip, np.zeros(u.size)])
-        axes = spline.orientation(u, 0)[0] if spline.has_orientation else np.tile([0.0, 0.0, 1.0], (u.size, 1))
+        tip, axes = document_poses(document, int(self.get_parameter("path_samples").value))
         path = Path()
         path.header.frame_id = "workpiece"
         path.header.stamp = self.get_clock().now().to_msg()

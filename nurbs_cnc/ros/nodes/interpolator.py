@@ -14,6 +14,12 @@ becomes open-ended (``run_state`` steps = OPEN_STEPS, hold = holding / held) whi
 rests; false re-plans the rest of the path from rest with the feed core and publishes the new
 N. See nurbs_cnc.pipeline.feed_hold.
 
+A part program (a program document on ``toolpath`` with its version-2 feed profile) runs all its
+segments in this one cycle start (nurbs_cnc.pipeline.ProgramReferenceStage), and ``run_state``
+says where the tool is whenever it enters another segment: ``segment`` (index), ``line`` (its
+first source line) and ``lines`` (first, last), ``kind``, ``percent`` (of the program's length)
+and ``program`` (running / held / done).
+
 Parameters: machine (for Ts) and branch (for the re-plan's constraint curve), both start-up
 only; settle_time [s] (a new value re-prepares the program for the next run), lookahead
 (samples ahead of /clock).
@@ -68,6 +74,8 @@ class InterpolatorNode(Node):
         self.create_service(SetBool, "~/feed_hold", self._on_feed_hold)
         self.toolpath = self.toolpath_digest = self.feed = None
         self.stage = None
+        self.part = None                # PartProgramRun of a part program
+        self.segment = None             # the segment /clock is in (part programs)
         self.run = 0
         self.next_block = 0
         self.clock_k = 0
@@ -97,10 +105,10 @@ class InterpolatorNode(Node):
             self.plant_state = state
 
     def _on_toolpath(self, msg: String) -> None:
-        from nurbs_cnc.io.toolpath_document import ToolpathDocument
+        from nurbs_cnc.io.program_document import toolpath_or_program
 
         try:
-            self.toolpath = ToolpathDocument.from_json(msg.data)
+            self.toolpath = toolpath_or_program(msg.data)
             self.toolpath_digest = common.digest(msg.data)
             self._prepare()
         except NurbsCncError as error:
@@ -116,17 +124,26 @@ class InterpolatorNode(Node):
             self.diagnostics.publish(ERROR, "feed_profile", f"feed profile rejected: {error}")
 
     def _prepare(self) -> None:
+        from nurbs_cnc.io.program_document import ProgramDocument
+        from nurbs_cnc.pipeline.part_run import part_program_run
         from nurbs_cnc.pipeline.program import check_lengths, feed_correction_of
-        from nurbs_cnc.pipeline.reference import ReferenceStage
+        from nurbs_cnc.pipeline.reference import ProgramReferenceStage, ReferenceStage
 
         if self.running or self.toolpath is None or self.feed is None:
             return
         if self.feed.source.get("toolpath") != self.toolpath_digest:
             return                      # the profile of another (older or newer) toolpath
-        fcp = feed_correction_of(self.toolpath)
-        check_lengths(self.feed.profile, fcp)
-        self.stage = ReferenceStage(self.toolpath, fcp, self.feed.profile, self.machine.sample_time,
-                                    settle_time=self.get_parameter("settle_time").value)
+        settle = self.get_parameter("settle_time").value
+        if isinstance(self.toolpath, ProgramDocument):
+            self.part = part_program_run(self.toolpath, self.feed, self.machine)
+            self.stage = ProgramReferenceStage(self.part.interpolator(), self.feed.profile, self.machine.sample_time,
+                                               settle_time=settle)
+        else:
+            self.part = None
+            fcp = feed_correction_of(self.toolpath)
+            check_lengths(self.feed.profile, fcp)
+            self.stage = ReferenceStage(self.toolpath, fcp, self.feed.profile, self.machine.sample_time,
+                                        settle_time=settle)
         self.settle_samples = self.stage.n_samples - self.stage.n_motion
         self.curve = None
         self._state("ready", steps=self.stage.n_samples, toolpath=self.toolpath_digest,
@@ -148,7 +165,7 @@ class InterpolatorNode(Node):
             from nurbs_cnc.pipeline.feed_hold import FeedTimeline
 
             self.run += 1
-            self.next_block, self.clock_k, self.running, self.hold = 0, 0, True, None
+            self.next_block, self.clock_k, self.running, self.hold, self.segment = 0, 0, True, None, None
             self.timeline = FeedTimeline.of(self.feed.profile)
             self.stage.replan(self.feed.profile, self.stage.n_motion + self.settle_samples)  # a held run's reset
             self._state("running", steps=self.stage.n_samples, toolpath=self.toolpath_digest)
@@ -191,6 +208,7 @@ class InterpolatorNode(Node):
         return True, f"stopping at s = {plan.s_stop:.6g} mm, at rest from t = {plan.t_stop:.6g} s"
 
     def _start_curve(self) -> None:
+        from nurbs_cnc.pipeline.part_run import program_constraint_curve
         from nurbs_cnc.pipeline.program import feed_constraint_curve
 
         if self.curve is not None:
@@ -199,6 +217,10 @@ class InterpolatorNode(Node):
         limits["scales"] = tuple(limits.get("scales", (1.0,)))
 
         def compute():
+            if self.part is not None:
+                self.curve = program_constraint_curve(self.part, self.machine, FeedLimits(**limits),
+                                                      branch=self.get_parameter("branch").value)
+                return
             self.curve = feed_constraint_curve(self.toolpath, self.machine, FeedLimits(**limits),
                                                branch=self.get_parameter("branch").value)
 
@@ -226,6 +248,20 @@ class InterpolatorNode(Node):
             # floor, not step_index: a /clock from elsewhere (a bag player) need not sit on the grid
             self.clock_k = convert.stamp_ns(msg.clock) // self.ts_ns
             self._produce()
+            if self.running and self.part is not None:
+                self._progress()
+
+    def _progress(self) -> None:
+        """run_state with the segment and source line /clock is in, when it changes."""
+        from nurbs_cnc.pipeline.part_run import program_position
+
+        where = program_position(self.part, self.timeline.s(self.clock_k * self.machine.sample_time))
+        if where["segment"] == self.segment:
+            return
+        self.segment = where["segment"]
+        program = "held" if self.hold is not None else "running"
+        self._state("running", steps=self.stage.n_samples, toolpath=self.toolpath_digest, program=program,
+                    **({"hold": "holding"} if self.hold is not None else {}), **where)
 
     def _produce(self) -> None:
         stage, lookahead = self.stage, self.get_parameter("lookahead").value
@@ -240,7 +276,9 @@ class InterpolatorNode(Node):
             return
         if self.next_block >= stage.n_blocks:
             self.running = False
-            self._state("done", steps=stage.n_samples, toolpath=self.toolpath_digest)
+            done = {} if self.part is None else {"program": "done", "percent": 100.0,
+                                                 "segments": len(self.part.program)}
+            self._state("done", steps=stage.n_samples, toolpath=self.toolpath_digest, **done)
             self.diagnostics.publish(OK, "reference", f"run {self.run}: all {stage.n_samples} references sent")
 
 
