@@ -23,7 +23,9 @@ HELP = "run the ROS 2 node graph on a program"
 def register(subparsers) -> None:
     parser = subparsers.add_parser("run", help=HELP, description=__doc__)
     add_graph_arguments(parser, "run")
-    parser.add_argument("--program", required=True, help="CL file (CSV, APT, G-code), toolpath JSON or example name")
+    parser.add_argument("--program", required=True,
+                        help="NC program (G-code, APT/CLDATA: run as a whole part program), CL file (CSV), "
+                             "toolpath or program JSON, or example name")
     parser.set_defaults(func=handler)
 
 

@@ -55,8 +55,9 @@ class RunError(NurbsCncError):
 
 @dataclass
 class RunRequest:
-    """One launch. ``program``: CL file, toolpath JSON or example name. ``parameters``: run
-    parameters for every node (``-p``), over ``params_file``. ``bag``: record to this directory."""
+    """One launch. ``program``: NC program (G-code, APT/CLDATA), CL file, toolpath JSON or example
+    name. ``parameters``: run parameters for every node (``-p``), over ``params_file``. ``bag``:
+    record to this directory."""
 
     machine: str | None = None
     program: str = ""
