@@ -202,7 +202,7 @@ class InterpolatorNode(Node):
         self.stage.replan(plan.timeline, OPEN_STEPS)
         self._start_curve()
         self._state("running", steps=OPEN_STEPS, toolpath=self.toolpath_digest, hold="holding",
-                    s_stop=plan.s_stop, t_stop=plan.t_stop)
+                    s_stop=plan.s_stop, t_stop=plan.t_stop, **self._program_state("held"))
         self.diagnostics.publish(OK, "feed_hold", f"feed hold: stopping from t = {plan.t_start:.3f} s, at rest "
                                  f"from t = {plan.t_stop:.3f} s at s = {plan.s_stop:.3f} mm")
         return True, f"stopping at s = {plan.s_stop:.6g} mm, at rest from t = {plan.t_stop:.6g} s"
@@ -239,7 +239,8 @@ class InterpolatorNode(Node):
         self.hold, self.timeline = None, plan.timeline
         n = sample_count(plan.timeline, self.machine.sample_time, self.settle_samples)
         self.stage.replan(plan.timeline, n)
-        self._state("running", steps=n, toolpath=self.toolpath_digest, hold="resumed")
+        self._state("running", steps=n, toolpath=self.toolpath_digest, hold="resumed",
+                    **self._program_state("running"))
         self.diagnostics.publish(OK, "feed_hold", f"resumed at t = {plan.t_start:.3f} s: {n} samples in all")
         return True, f"resumed: the run now has {n} samples"
 
@@ -251,6 +252,10 @@ class InterpolatorNode(Node):
             if self.running and self.part is not None:
                 self._progress()
 
+    def _program_state(self, program: str) -> dict:
+        """The part-program fields of run_state ({} for a single toolpath)."""
+        return {} if self.part is None else {"program": program}
+
     def _progress(self) -> None:
         """run_state with the segment and source line /clock is in, when it changes."""
         from nurbs_cnc.pipeline.part_run import program_position
@@ -259,9 +264,10 @@ class InterpolatorNode(Node):
         if where["segment"] == self.segment:
             return
         self.segment = where["segment"]
-        program = "held" if self.hold is not None else "running"
-        self._state("running", steps=self.stage.n_samples, toolpath=self.toolpath_digest, program=program,
-                    **({"hold": "holding"} if self.hold is not None else {}), **where)
+        held = self.hold is not None
+        self._state("running", steps=self.stage.n_samples, toolpath=self.toolpath_digest,
+                    **self._program_state("held" if held else "running"), **({"hold": "holding"} if held else {}),
+                    **where)
 
     def _produce(self) -> None:
         stage, lookahead = self.stage, self.get_parameter("lookahead").value
