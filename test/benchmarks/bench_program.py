@@ -15,7 +15,7 @@ Peers:
     the same runs our segmenter fitted.
 Target: the 20,000-block program read and segmented well under 60 s.
 
-Cycle table (the run's defaults: five_axis_trt, V_max 200 mm/s, A_max 1000 mm/s^2, J_max 1e4 mm/s^3):
+Cycle table (the run's defaults: five_axis_trt, its slowest drive's velocity and half its acceleration and jerk):
   * ours: the program feed schedule with a stop at every corner (core.feed.program_schedule), the
     reference interpolated at 1 ms (ProgramReferenceStage, as simulate runs it); its deviation is
     the largest distance of those samples from LinuxCNC's own reading of the program (rs274:
@@ -102,24 +102,27 @@ def bench(path: Path) -> dict:
 def naive_cycle(program, machine) -> float:
     """Seconds at the programmed feeds with infinite acceleration (the naive peer)."""
     rapid = float(np.sqrt(sum(a.rapid**2 for a in machine.axes if a.unit == "mm")))
+    v_max = feed_limits(machine, CONFIG).V_max
     total = 0.0
     for segment in program.segments:
-        feed = rapid if segment.motion == "rapid" else min(segment.feed or CONFIG.v_max, CONFIG.v_max)
+        feed = rapid if segment.motion == "rapid" else min(segment.feed or v_max, v_max)
         total += segment.length / feed
     return total
 
 
 def linuxcnc_limits(machine) -> LinuxCncLimits:
     """The same path speed and tangential acceleration as ours, the machine's axis velocities."""
-    axes = {a.name: AxisLimits(a.velocity, CONFIG.a_max) for a in machine.axes if a.unit == "mm"}
-    return LinuxCncLimits(axes, CONFIG.v_max, CONFIG.a_max)
+    limits = feed_limits(machine, CONFIG)
+    axes = {a.name: AxisLimits(a.velocity, limits.A_max) for a in machine.axes if a.unit == "mm"}
+    return LinuxCncLimits(axes, limits.V_max, limits.A_max)
 
 
 def cycle_row(path: Path, machine, linuxcnc: bool) -> dict:
     t0 = time.perf_counter()
     document = load_run_input(str(path), machine=machine.name)
     t1 = time.perf_counter()
-    result = schedule_program(document.program, machine, feed_limits(machine, CONFIG), profile=CONFIG.profile)
+    result = schedule_program(document.program, machine, feed_limits(machine, CONFIG), profile=CONFIG.profile,
+                              branch=CONFIG.branch)
     t2 = time.perf_counter()
     row = {"name": path.name, "blocks_segments": len(document.program), "build_s": t1 - t0, "schedule_s": t2 - t1,
            "ours": result.duration, "naive": naive_cycle(document.program, machine), "ours_dev": None,
@@ -143,7 +146,8 @@ def cycle_row(path: Path, machine, linuxcnc: bool) -> dict:
 
 def cycle_table(names, linuxcnc: bool) -> None:
     machine = load_machine(CONFIG.machine)
-    print(f"\ncycle on {machine.name}, V {CONFIG.v_max:g} mm/s, A {CONFIG.a_max:g} mm/s^2, J {CONFIG.j_max:g} mm/s^3, "
+    limits = feed_limits(machine, CONFIG)
+    print(f"\ncycle on {machine.name}, V {limits.V_max:g} mm/s, A {limits.A_max:g} mm/s^2, J {limits.J_max:g} mm/s^3, "
           "exact stops at corners")
     print(f"{'program':<22} {'segs':>5} {'build s':>8} {'sched s':>8} {'ours s':>8} {'naive s':>8} {'ours/naive':>10} "
           f"{'LinuxCNC s':>10} {'ours/CNC':>8}  {'dev ours mm':>11} {'dev CNC mm':>10}")

@@ -32,7 +32,7 @@ DENSE = "ballnose_finish.nc"
 TOL = FitOptions().tol_position
 HELIX_TOL = SegmentOptions().helix_tolerance
 EXACT = 1e-7          # mm: an exact line or arc evaluated through its FCP and rational NURBS
-CONFIG = RunConfig()  # the defaults: five_axis_trt, 200 mm/s, 1000 mm/s^2, 1e4 mm/s^3
+CONFIG = RunConfig()  # the defaults: five_axis_trt, limits from its slowest linear drive
 
 
 @pytest.fixture(scope="module")
