@@ -67,6 +67,18 @@ def load_toolpath(spec: str, *, fcp_eps: float = 1e-12, machine=None, options=No
                      f"(examples: {', '.join(examples.available()) or 'none'})")
 
 
+def check_runnable_program(document: ProgramDocument, where: str) -> ProgramDocument:
+    """As :func:`check_runnable`, per fitted segment of a program document."""
+    for i, segment in enumerate(document.program.segments):
+        status = (segment.fit_report or {}).get("status", "converged")
+        if status != "converged":
+            lines = segment.source_lines
+            raise ConvergenceError(f"{where}: segment {i}" + (f" (lines {lines[0]}-{lines[-1]})" if lines else "")
+                                   + f": its fit did not meet its tolerances (status {status}); the program is "
+                                   f"not run - rebuild it from the NC file")
+    return document
+
+
 def load_run_input(spec: str, *, machine=None, options: ProgramOptions | None = None, warn=None,
                    fit_options=None, fcp_eps: float = 1e-12) -> ToolpathDocument | ProgramDocument:
     """What a run runs: a :class:`ProgramDocument` for a part program (a G-code or APT/CLDATA
@@ -78,8 +90,8 @@ def load_run_input(spec: str, *, machine=None, options: ProgramOptions | None = 
     path = Path(spec)
     if path.suffix.lower() == ".json" and path.is_file():
         if document_version(path) == PROGRAM_VERSION:
-            return ProgramDocument.from_file(path)
-        return ToolpathDocument.from_file(path)
+            return check_runnable_program(ProgramDocument.from_file(path), str(path))
+        return check_runnable(ToolpathDocument.from_file(path), str(path))
     if path.is_file() and detect_format(path, read_text(path)) != "csv":
         options = options or ProgramOptions(reader=ReaderOptions(**({"machine": machine} if machine else {})))
         built = build_program(path, options)
