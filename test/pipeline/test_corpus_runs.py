@@ -32,6 +32,7 @@ DENSE = "ballnose_finish.nc"
 TOL = FitOptions().tol_position
 HELIX_TOL = SegmentOptions().helix_tolerance
 EXACT = 1e-7          # mm: an exact line or arc evaluated through its FCP and rational NURBS
+BLEND_P = 0.01        # mm: plate_pockets.ngc's G64 P0.01, the only corpus program that blends
 CONFIG = RunConfig()  # the defaults: five_axis_trt, limits from its slowest linear drive
 
 
@@ -108,14 +109,21 @@ def test_the_reference_visits_every_vertex_and_stands_at_every_corner(name, runs
     vertices = np.array([v for truth in listing.truth.values() if truth[0] in ("line", "arc")
                          for v in (truth[-2], truth[-1])])
     if vertices.size:
-        # Through tangent junctions the 1 ms samples cut the vertex by their chord's sagitta.
-        assert polyline_distance(P, vertices).max() <= 1e-4
+        # Through tangent junctions the 1 ms samples cut the vertex by their chord's sagitta; a
+        # corner the program blends (G64 P0.01 in plate_pockets.ngc) is passed within its P.
+        blends = [seg for seg in run.program.segments if seg.kind == "blend"]
+        ends = np.array([p for seg in blends for p in seg.end_points()]).reshape(-1, 3)
+        near_blend = (np.min(np.linalg.norm(vertices[:, None] - ends[None], axis=2), axis=1) < 1.0
+                      if blends else np.zeros(len(vertices), bool))
+        d = polyline_distance(P, vertices)
+        assert d[~near_blend].max(initial=0.0) <= 1e-4
+        assert d[near_blend].max(initial=0.0) <= BLEND_P + 1e-4            # P plus the same chord allowance
     ts = float(t[1] - t[0])
     first = {seg.source_lines[0]: i for i, seg in enumerate(run.program.segments) if seg.source_lines}
     for line in listing.corners:
         i = first[line]
-        if i == 0:
-            continue
+        if i == 0 or run.program.junctions[i - 1].kind == "blend":
+            continue                                                # a blended corner runs through
         corner = run.program.segments[i].end_points()[0]
         at = np.flatnonzero(np.all(np.abs(P - corner) <= 1e-9, axis=1))
         assert at.size, (name, line, corner)                       # a sample on the corner itself
