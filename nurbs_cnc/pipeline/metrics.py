@@ -34,6 +34,8 @@ def _limit_report(q: np.ndarray, machine, ts: float) -> dict:
         if spec.stroke is not None:
             low, high = spec.stroke
             entry["stroke_samples_out"] = int(np.sum((q[:, i] < low) | (q[:, i] > high)))
+            beyond = np.maximum(low - q[:, i], q[:, i] - high)
+            entry["stroke_overtravel"] = float(max(0.0, beyond.max())) if beyond.size else 0.0   # axis unit
         out[spec.name] = entry
     return out
 

@@ -82,7 +82,8 @@ def test_report_files_and_summary_numbers(xy_run, xy_bag, tmp_path):
     assert (f"| reference (interpolator, Table 4.1) | {number(feed['reference']['max_percent'])} | "
             f"{number(feed['reference']['mean_percent'])} |") in text
     assert f"| {number(m.cycle.programmed_s)} s | {number(m.cycle.reference_motion_s)} s |" in text
-    assert "Samples: 1080 of 1080 expected (100 % of the run)." in text
+    n = xy_run.result.metrics["samples"]                # the offline run the bag was written from
+    assert f"Samples: {n} of {n} expected (100 % of the run)." in text
     assert "Real-time factor 2 " in text
     assert "| WARN | drive_plant: limits | jerk limit exceeded on x |" in text
     written = json.loads(result.metrics_path.read_text())
@@ -102,7 +103,7 @@ def test_a_bag_of_two_cycles_reports_one_cycle_by_its_run_states(xy_run, xy_bag,
     last = bag_report(ReportOptions(bag=bag, output=tmp_path / "last", plots=False))
     first = bag_report(ReportOptions(bag=bag, output=tmp_path / "first", plots=False, cycle=1))
     for result, cycle in ((last, 2), (first, 1)):
-        assert result.status == "complete" and result.metrics.coverage.samples == 1080
+        assert result.status == "complete" and result.metrics.coverage.samples == xy_run.result.metrics["samples"]
         assert f"the bag holds 2 cycles (runs 1, 2); this report covers cycle {cycle} (--cycle N for another)" \
             in result.notes
     assert first.metrics.base["axis_tracking_error"] == single.base["axis_tracking_error"]
@@ -125,12 +126,13 @@ def test_truncated_bag_reports_the_recovered_fraction(xy_run, xy_bag, tmp_path):
     result = bag_report(ReportOptions(bag=bag, output=tmp_path / "report"))
     c = result.metrics.coverage
     assert result.status == "incomplete" and not c.complete
-    assert 0 < c.samples < 1080 and c.expected_samples == 1080     # from the latched run state
-    assert c.sample_fraction == pytest.approx(c.samples / 1080)
+    n = xy_run.result.metrics["samples"]
+    assert 0 < c.samples < n and c.expected_samples == n           # from the latched run state
+    assert c.sample_fraction == pytest.approx(c.samples / n)
     assert c.bytes_read <= int(size * 0.55) and c.file_bytes == int(size * 0.55)
     text = result.summary_path.read_text()
     assert "**INCOMPLETE BAG**" in text
-    assert f"Samples: {c.samples} of 1080 expected ({number(100 * c.sample_fraction, 4)} % of the run)." in text
+    assert f"Samples: {c.samples} of {n} expected ({number(100 * c.sample_fraction, 4)} % of the run)." in text
     assert all(p.stat().st_size > 10_000 for p in result.figures.values())
     # the truncated part is the run's start: its metrics are those of the offline prefix
     prefix = compute_metrics(RunData.from_offline(xy_run.result, xy_run.program))
@@ -176,7 +178,7 @@ def test_five_axis_actual_axes_from_the_tool_state(spiral_run, tmp_path):
     np.testing.assert_allclose(encoders.actual[:, :3], result.actual[:, :3], atol=0.5e-3 + 1e-12)
 
 
-def test_cli_bag_report(xy_bag, tmp_path, capsys):
+def test_cli_bag_report(xy_run, xy_bag, tmp_path, capsys):
     out = tmp_path / "cli"
     assert main(["bag", "report", str(xy_bag), "-o", str(out)]) == 0
     printed = capsys.readouterr().out
@@ -185,7 +187,7 @@ def test_cli_bag_report(xy_bag, tmp_path, capsys):
                                                "errors.png"}
     bare = tmp_path / "bare"
     assert main(["bag", "report", str(xy_bag), "-o", str(bare), "--no-plots", "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["coverage"]["samples"] == 1080
+    assert json.loads(capsys.readouterr().out)["coverage"]["samples"] == xy_run.result.metrics["samples"]
     assert {p.name for p in bare.iterdir()} == {"summary.md", "metrics.json"}
 
 

@@ -86,3 +86,22 @@ def test_a_bad_program_is_one_line_with_file_and_line(tmp_path, capsys):
     assert main(["simulate", str(program), "-o", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert "bad.ngc:3" in err and "B5" in err and "Traceback" not in err
+
+
+def test_simulate_refuses_a_run_whose_actual_motion_goes_past_a_stroke(tmp_path, capsys):
+    # a square corner at the X-Y table's stroke ends (0, 0), taken at 300 mm/s: without feedforward the
+    # servos lag and overshoot by millimetres past x = 0 and y = 0, where a real table's limit switches sit
+    program = tmp_path / "edge.nc"
+    program.write_text("G21 G90 G17\nG0 X80 Y80\nG1 X0 Y80 F18000\nG1 X0 Y0\nG1 X80 Y0\nM30\n")
+    assert main(["simulate", str(program), "--machine", "xy_table", "--feedforward", "none",
+                 "-o", str(tmp_path / "lag")]) == 1
+    err = capsys.readouterr().err
+    assert "past the stroke of x by" in err and "y by" in err and "--feedforward" in err
+    metrics = json.loads((tmp_path / "lag" / "metrics.json").read_text())["metrics"]
+    assert metrics["limits_actual"]["x"]["stroke_overtravel"] > 1.0        # mm: the lag at 300 mm/s
+    # with the inverse-plant feedforward the table tracks to a micron: the sub-micron dips past a
+    # stroke end the program touches exactly are within the tolerance, the run is clean
+    assert main(["simulate", str(program), "--machine", "xy_table", "--feedforward", "velocity_acceleration",
+                 "-o", str(tmp_path / "ff")]) == 0
+    metrics = json.loads((tmp_path / "ff" / "metrics.json").read_text())["metrics"]
+    assert 0.0 <= metrics["limits_actual"]["x"]["stroke_overtravel"] < 0.01

@@ -77,7 +77,7 @@ def _handler(args) -> int:
     if args.json:
         json.dump(m, sys.stdout, indent=2, default=str)
         sys.stdout.write("\n")
-        return 0
+        return _stroke_exit(m)
     print(f"{name} on {config.machine}: {m['samples']} samples, "
           f"feed {m['feed']['duration_s']:.4f} s over {m['feed']['length_mm']:.3f} mm")
     if "program" in m:
@@ -96,7 +96,29 @@ def _handler(args) -> int:
           + (", ".join(over) if over else "none"))
     print(f"  final tool tip error {m['final_tool_tip_error_mm'] * 1e3:.3f} um")
     print(f"wrote {npz} and {summary}")
-    return 0
+    return _stroke_exit(m)
+
+
+def _stroke_exit(metrics: dict) -> int:
+    """1 when the simulated actual motion went more than STROKE_OVERTRAVEL past an axis' stroke
+    end (a real machine's limit switch sits there: never a clean exit), else 0. The reference
+    stays inside the strokes (checked before the run); this is the servo loop's overshoot, and a
+    sub-micron dip past a stroke end the program touches exactly is not counted."""
+    out = {a: v["stroke_overtravel"] for a, v in metrics["limits_actual"].items()
+           if v.get("stroke_overtravel", 0.0) > STROKE_OVERTRAVEL}
+    if not out:
+        return 0
+    print("error: the actual motion went past the stroke of " + ", ".join(f"{a} by {d:.4g}" for a, d in out.items())
+          + f" (more than {STROKE_OVERTRAVEL:g} in the axis' unit): a real machine stops at its limit switch there; "
+          "try --feedforward velocity_acceleration or a lower --v-max / --a-max", file=sys.stderr)
+    return EXIT_OFF_STROKE
+
+
+#: Overshoot past a stroke end [axis unit: mm or deg] that ``simulate`` tolerates: ten 1 um encoder
+#: counts, far inside the millimetres a real machine leaves between soft limit and limit switch.
+STROKE_OVERTRAVEL = 0.01
+#: ``simulate`` exits 1 when the actual motion went past a stroke (as ``run`` exits 1 on an emergency stop).
+EXIT_OFF_STROKE = 1
 
 
 def program_table(summary: dict, limit: int = 40) -> str:
