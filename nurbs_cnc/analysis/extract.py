@@ -12,6 +12,10 @@ needs no ROS installation), in batches where thousands share a layout. Samples a
 the contiguous block of samples that every stream holds. The actual axis positions are the
 inverse kinematics of tool_state (the forward kinematics of the true axes), checked against the
 encoders to within their resolution; without tool_state, the encoders themselves.
+
+The messages of a bag are SI (m, rad) when its custom_data says ``nurbs_cnc.units: SI``, mm and
+rad when it has no such key (bags recorded before the messages went SI); :class:`RunData` is in
+mm and rad either way (:mod:`nurbs_cnc.bag.units`).
 """
 from __future__ import annotations
 
@@ -24,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from nurbs_cnc.analysis.data import Coverage, DiagnosticEvent, RunData
-from nurbs_cnc.bag import cdr
+from nurbs_cnc.bag import cdr, units
 from nurbs_cnc.bag.reader import BagReader
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.core.kinematics import kinematics_for
@@ -62,6 +66,7 @@ class BagRun:
     run_states: list = field(default_factory=list)
     run_state_times: list = field(default_factory=list)    # send time of each run state [ns]
     diagnostics: list = field(default_factory=list)
+    units: str = units.MM                                  # of the bag's messages
 
     def cycles(self) -> list[int]:
         """The run numbers (>= 1) the run states name: one per cycle start in the graph."""
@@ -115,7 +120,8 @@ def _read(path, namespace: str | None) -> tuple[BagRun, dict]:
     scan = reader.scan_result
     run = BagRun(path=reader.bag_dir, topics=roles, complete=reader.complete, damage=reader.damage,
                  bytes_read=None if scan is None else scan.valid_bytes,
-                 file_bytes=reader.mcap_path.stat().st_size)
+                 file_bytes=reader.mcap_path.stat().st_size,
+                 units=units.bag_units(reader.metadata.custom_data, where=str(reader.bag_dir)))
     role_of = {topic: role for role, topic in roles.items()}
     raw = {role: [] for role in roles}
     for message in reader.messages(topics=list(roles.values()) + documents):
@@ -359,6 +365,16 @@ def _machine(machine, run: BagRun) -> Machine:
                      "it); pass --machine NAME")
 
 
+def _machine_units(machine: Machine, ref, joints, tool_ref, tool):
+    """The streams of an SI bag in mm and rad: axis references (q, v, a), joint states (q, v),
+    the tool tips of the poses (their axes are unit vectors either way)."""
+    scales = units.machine_scales(machine)
+    ref = units.from_si(ref, np.tile(scales, 3))
+    joints = units.from_si(joints, np.tile(scales, 2))
+    tips = np.array([units.MM_PER_M] * 3 + [1.0] * 3)
+    return ref, joints, units.from_si(tool_ref, tips), None if tool is None else units.from_si(tool, tips)
+
+
 def _expected(run: BagRun, feed, ts: float) -> tuple[int | None, bool]:
     steps = [s["steps"] for s in run.run_states if isinstance(s.get("steps"), int) and s["steps"] > 0]
     if steps:
@@ -416,9 +432,11 @@ def extract_run(bag, *, machine=None, namespace: str | None = None, cycle: int |
     nx = len(machine.axis_names)
     ref = streams["axis_reference"].take(k0, n)
     joints = streams["joint_states"].take(k0, n)
-    encoder = joints[:, :nx]
     tool_ref = streams["tool_reference"].take(k0, n)
     tool = streams["tool_state"].take(k0, n) if "tool_state" in streams else None
+    if run.units == units.SI:
+        ref, joints, tool_ref, tool = _machine_units(machine, ref, joints, tool_ref, tool)
+    encoder = joints[:, :nx]
     actual, source, note = _actual(machine, tool, encoder)
     feed = toolpath = None
     if "nurbs_cnc.feed_profile" in run.documents:

@@ -25,7 +25,7 @@ from nurbs_cnc.bag.metadata import FILE_NAME as METADATA_FILE
 from nurbs_cnc.bag.metadata import (BagMetadata, FileInformation, TopicInformation, TopicMetadata,
                                     read_metadata, write_metadata)
 from nurbs_cnc.bag.qos import profiles_from_yaml
-from nurbs_cnc.bag.writer import METADATA_RECORD, BagWriter, TopicInfo, WriterOptions
+from nurbs_cnc.bag.writer import CUSTOM_DATA_RECORD, METADATA_RECORD, BagWriter, TopicInfo, WriterOptions
 from nurbs_cnc.core.errors import InputError
 
 MAGIC = bytes([137, 77, 67, 65, 80, 48, 13, 10])
@@ -262,7 +262,8 @@ def recover(bag: Path | str, output: Path | str | None = None) -> RecoveryReport
     in_place = output is None
     target = Path(output) if output is not None else bag_dir.parent / f".{bag_dir.name}.recovering"
     storage_name = source.name[:-len("_0.mcap")] if source.name.endswith("_0.mcap") else source.stem
-    options = WriterOptions(compression=compression, storage_name=storage_name if in_place else None)
+    options = WriterOptions(compression=compression, storage_name=storage_name if in_place else None,
+                            custom_data=metadata_from_scan(probe).custom_data)
     result = ScanResult(path=source, file_size=probe.file_size)
     registered: set[int] = set()
     with BagWriter(target, options) as writer:
@@ -310,6 +311,7 @@ def metadata_from_scan(result: ScanResult) -> BagMetadata:
         topics_with_message_count=topics,
         files=[FileInformation(result.path.name, start, result.duration_ns, result.message_count)],
         starting_time_ns=start, duration_ns=result.duration_ns, message_count=result.message_count)
+    metadata.custom_data = dict(result.metadata.get(CUSTOM_DATA_RECORD, {}))
     written = result.metadata.get(METADATA_RECORD, {}).get("serialized_metadata")
     if written:  # the writer's own record: keep what only it knows
         try:

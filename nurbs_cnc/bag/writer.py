@@ -31,6 +31,9 @@ from nurbs_cnc.core.errors import InputError
 PROFILE = "ros2"
 MESSAGE_ENCODING = "cdr"
 METADATA_RECORD = "rosbag2"
+#: an MCAP metadata record with the custom_data, written when the file opens: a bag whose
+#: recorder was killed before the rosbag2 record (written at the end) still says its units
+CUSTOM_DATA_RECORD = "nurbs_cnc.custom_data"
 COMPRESSIONS = ("none", "zstd", "lz4")
 #: The chunk size rosbag2's MCAP plugin uses by default (mcap::McapWriterOptions::chunkSize).
 DEFAULT_CHUNK_SIZE = 768 * 1024
@@ -120,6 +123,8 @@ class BagWriter:
         self._interval_ns = (None if self.options.chunk_interval is None
                              else int(self.options.chunk_interval * 1e9))
         self.metadata: BagMetadata | None = None
+        if self.options.custom_data:
+            self._mcap.add_metadata(CUSTOM_DATA_RECORD, {str(k): str(v) for k, v in self.options.custom_data.items()})
 
     # -- topics ---------------------------------------------------------------------------
     def add_topic(self, topic: TopicInfo) -> None:

@@ -1,7 +1,8 @@
 """The offline closed-loop chain: reference -> pose transport -> IK -> lockstep servo/plant -> FK.
 
 The stages and their call order are those of the node graph (interpolator, inverse_kinematics,
-servo_controller x n, drive_plant), so a graph run records the same numbers.
+servo_controller x n, drive_plant), and every number that crosses a message goes through its SI
+round trip (:func:`nurbs_cnc.bag.units.through_si`), so a graph run records the same numbers.
 """
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from nurbs_cnc.bag import units
 from nurbs_cnc.core.control import build_axes
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.pipeline.axis_reference import AxisReferenceStage
@@ -104,9 +106,9 @@ def run_offline(program: RunProgram | PartProgramRun, config: RunConfig) -> Offl
         chunk = axis_stage.push(block.k0, tips, axes)
         if chunk is not None:
             chunks.append(chunk)
-    q_ref = np.vstack([c.position for c in chunks])
-    v_ref = np.vstack([c.velocity for c in chunks])
-    a_ref = np.vstack([c.acceleration for c in chunks])
+    scales = units.machine_scales(program.machine)
+    q_ref, v_ref, a_ref = (units.through_si(np.vstack([getattr(c, name) for c in chunks]), scales)
+                           for name in ("position", "velocity", "acceleration"))
     if q_ref.shape[0] != N:
         raise InputError(f"internal: {q_ref.shape[0]} axis references for {N} samples")
 
@@ -115,15 +117,18 @@ def run_offline(program: RunProgram | PartProgramRun, config: RunConfig) -> Offl
     loop_started = _time.perf_counter()
     sample = plant.reset(q_ref[0], v_ref[0])
     rows = [list(zip(*cols)) for cols in zip(q_ref.tolist(), v_ref.tolist(), a_ref.tolist())]
+    row_scales = scales.tolist()
     for k in range(N):
-        meas[k], meas_v[k], act[k], act_v[k] = sample.position, sample.velocity, sample.true_position, \
-            sample.true_velocity
+        # the encoder state as the servos read it from joint_states [m | rad]
+        position = units.from_si_row(units.to_si_row(sample.position, row_scales), row_scales)
+        velocity = units.from_si_row(units.to_si_row(sample.velocity, row_scales), row_scales)
+        meas[k], meas_v[k], act[k], act_v[k] = position, velocity, sample.true_position, sample.true_velocity
         done = tool.push(k, sample.true_position)
         if done is not None:
             k0, tips, tax = done
-            tool_C[k0:k0 + tips.shape[0]], tool_O[k0:k0 + tips.shape[0]] = tips, tax
+            tool_C[k0:k0 + tips.shape[0]], tool_O[k0:k0 + tips.shape[0]] = units.through_si(tips), tax
         refs = rows[k]
-        efforts = [servo.answer(k, refs[j], (sample.position[j], sample.velocity[j])) for j, servo in enumerate(servos)]
+        efforts = [servo.answer(k, refs[j], (position[j], velocity[j])) for j, servo in enumerate(servos)]
         sample = plant.apply(k, efforts)
         eff[k] = sample.effort
     lockstep_s = _time.perf_counter() - loop_started

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nurbs_cnc.bag import units
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.core.feed import FeedProfile
 from nurbs_cnc.core.interpolation.fcp import FeedCorrectionPolynomial
@@ -51,10 +52,11 @@ class ReferenceBlock:
 
 
 def transport_poses(block: ReferenceBlock) -> tuple[np.ndarray, np.ndarray]:
-    """(positions (n, 3), axes (n, 3)) as the inverse kinematics receives them over
-    ``tool_reference``: the axis is rebuilt from the pose quaternion, exactly as the node does."""
+    """(positions (n, 3) [mm], axes (n, 3)) as the inverse kinematics receives them over
+    ``tool_reference``: the position through its metres and back, the axis rebuilt from the pose
+    quaternion, exactly as the node does."""
     axes = np.array([axis_from_quaternion(*q) for q in block.quaternion.tolist()])
-    return np.array(block.position), axes.reshape(-1, 3)
+    return units.through_si(block.position), axes.reshape(-1, 3)
 
 
 class ReferenceStage:

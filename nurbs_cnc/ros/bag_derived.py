@@ -8,13 +8,13 @@
   itself is recorded as it is and nothing is derived.
 * ``NS/tracking_error`` (sensor_msgs/JointState, the axes' names): per axis, the reference of
   ``NS/axis_reference`` minus the encoder position of ``NS/joint_states`` at the same stamp, in
-  the joint states' units; for every 10th joint state (100 Hz at Ts = 1 ms: enough for a plot,
+  the joint states' units (m, rad); for every 10th joint state (100 Hz at Ts = 1 ms: enough for a plot,
   and a tenth of the recorder's CPU for it).
 * ``NS/tool_error`` (sensor_msgs/JointState, names ``tracking``, ``contour``, ``feed``,
   ``reference_feed``): of ``NS/tool_state`` against ``NS/tool_reference`` at the same stamp, the
-  tool tip's distance from its reference, its distance from the reference path (the polyline of
+  tool tip's distance from its reference [m], its distance from the reference path (the polyline of
   the reference samples within +-``window`` steps: at 1 kHz its chords lie within nanometres of
-  the path), and the actual and commanded feed (finite differences of consecutive samples); for
+  the path), and the actual and commanded feed [m/s] (finite differences of consecutive samples); for
   every 10th tool state.
 
 Each derived message is logged at the log time of the message it comes from, so the bag stays
@@ -35,9 +35,8 @@ from nurbs_cnc.bag.writer import BagWriter, TopicInfo
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.io.urdf import chain_from_urdf
 
-#: joint_states carry linear axes in mm today; TF and the URDF are in metres. The one place to
-#: change when the messages go SI (issue 15, item 2): set it to 1.0.
-JOINT_STATE_LENGTH_TO_M = 1e-3
+#: metres per joint_states length unit: the messages are SI (nurbs_cnc.bag.units), as TF and the URDF
+JOINT_STATE_LENGTH_TO_M = 1.0
 _DESCRIPTION, _JOINT_STATES = "robot_description", "joint_states"
 _AXIS_REFERENCE, _TOOL_REFERENCE, _TOOL_STATE = "axis_reference", "tool_reference", "tool_state"
 TRACKING_ERROR, TOOL_ERROR = "tracking_error", "tool_error"
@@ -149,7 +148,7 @@ class _Recent(OrderedDict):
 
 
 class _Tips:
-    """The recent reference tool tips in arrival order, (capacity, 3) [mm], found by stamp: the
+    """The recent reference tool tips in arrival order, (capacity, 3) [m], found by stamp: the
     samples around one are a slice, not a dictionary walk."""
 
     def __init__(self, capacity: int):

@@ -2,7 +2,10 @@
 the same conversions) maps them identically.
 
 Conventions of the interface contract:
-* a tool pose is a ``geometry_msgs/Pose`` whose position is the tool tip [mm] and whose
+* every length on a message is in metres (REP 103), every array here in the machine's units
+  (mm, rad): the conversion is :mod:`nurbs_cnc.bag.units`' (the per-sample nodes call it
+  directly on their fixed CDR layouts);
+* a tool pose is a ``geometry_msgs/Pose`` whose position is the tool tip [m] and whose
   orientation's z-axis is the unit tool axis (the minimal rotation taking z to the axis);
 * a sample time t_k = k * Ts is carried in ``header.stamp``; :func:`step_index` inverts it
   (the integer-nanosecond arithmetic is :mod:`nurbs_cnc.bag.cdr`'s, which the nodes' raw
@@ -14,7 +17,7 @@ import numpy as np
 from builtin_interfaces.msg import Duration, Time
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from nurbs_cnc.bag import cdr
+from nurbs_cnc.bag import cdr, units
 from nurbs_cnc.bag.cdr import NANOSECONDS
 from nurbs_cnc.core.kinematics.quaternion import axis_from_quaternion, quaternion_from_axis
 
@@ -39,17 +42,17 @@ def step_index(time_msg, sample_time_ns: int) -> int:
 
 
 def set_pose(pose, position, axis) -> None:
-    """Fill a ``geometry_msgs/Pose`` from a tool-tip position and a unit tool axis."""
-    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in position)
+    """Fill a ``geometry_msgs/Pose`` from a tool-tip position [mm] and a unit tool axis."""
+    pose.position.x, pose.position.y, pose.position.z = (units.to_si(float(v)) for v in position)
     q = quaternion_from_axis(float(axis[0]), float(axis[1]), float(axis[2]))
     o = pose.orientation
     o.x, o.y, o.z, o.w = q
 
 
 def pose_arrays(pose) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-    """(position, unit tool axis) of a ``geometry_msgs/Pose``."""
+    """(position [mm], unit tool axis) of a ``geometry_msgs/Pose``."""
     p, o = pose.position, pose.orientation
-    return (p.x, p.y, p.z), axis_from_quaternion(o.x, o.y, o.z, o.w)
+    return tuple(units.from_si(v) for v in (p.x, p.y, p.z)), axis_from_quaternion(o.x, o.y, o.z, o.w)
 
 
 def trajectory_message(names, k0_ns: int, ts_ns: int, position, velocity, acceleration,

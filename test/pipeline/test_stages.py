@@ -52,10 +52,11 @@ def test_reference_lies_on_the_spiral_and_advances_with_the_profile(spiral_progr
     assert np.array_equal(s, spiral_program.profile.s(t))
 
 
-def test_pose_transport_is_the_quaternion_round_trip(spiral_program):
+def test_pose_transport_is_the_metre_and_quaternion_round_trip(spiral_program):
     block = _reference(spiral_program).block(3)
     tips, axes = transport_poses(block)
-    assert np.array_equal(tips, block.position)
+    assert np.array_equal(tips, block.position / 1000.0 * 1000.0)     # mm -> m on the message -> mm
+    assert np.max(np.abs(tips - block.position) / np.abs(block.position)) <= 2.3e-16   # one ulp at most
     assert np.max(np.abs(axes - block.axis)) < 1e-15 * 10
     assert np.max(np.abs(np.linalg.norm(block.quaternion, axis=1) - 1)) < 1e-15 * 10
 

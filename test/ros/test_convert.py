@@ -6,6 +6,7 @@ import pytest
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose
 
+from nurbs_cnc.bag import units
 from nurbs_cnc.ros import convert
 from nurbs_cnc.core.kinematics import quaternion
 
@@ -15,7 +16,7 @@ def _random_axes(n, seed=1):
     return v / np.linalg.norm(v, axis=1, keepdims=True)
 
 
-def test_pose_round_trip_keeps_position_and_tool_axis():
+def test_pose_round_trip_keeps_position_and_tool_axis_and_the_message_is_in_metres():
     rng = np.random.default_rng(2)
     axes = np.vstack([_random_axes(500), [[0, 0, 1], [0, 0, -1], [1, 0, 0], [0, -1e-9, -1]]])
     axes /= np.linalg.norm(axes, axis=1, keepdims=True)
@@ -25,8 +26,11 @@ def test_pose_round_trip_keeps_position_and_tool_axis():
         convert.set_pose(pose, position, axis)
         q = np.array([pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w])
         assert abs(np.linalg.norm(q) - 1.0) < 1e-15
+        # REP 103: the message holds metres, the arrays millimetres
+        assert (pose.position.x, pose.position.y, pose.position.z) == tuple(position / 1000.0)
         p_back, a_back = convert.pose_arrays(pose)
-        np.testing.assert_array_equal(p_back, position)
+        np.testing.assert_array_equal(p_back, units.through_si(position))     # the offline pipeline's transport
+        np.testing.assert_allclose(p_back, position, rtol=2.3e-16, atol=0)    # within one ulp
         np.testing.assert_allclose(a_back, axis, atol=2e-15)
 
 

@@ -71,8 +71,14 @@ def _by_step(messages, ts_ns):
     return {_ns(m.header.stamp) // ts_ns: m for m in messages}
 
 
-def recorded_arrays(bag: dict, ts_ns: int, axes: int) -> dict:
+def recorded_arrays(bag: dict, ts_ns: int, machine: str) -> dict:
+    """The recorded streams as arrays in the offline pipeline's units: the messages are SI (m, rad),
+    the offline series mm and rad."""
+    from nurbs_cnc.bag import units
     from nurbs_cnc.core.kinematics.quaternion import axis_from_quaternion
+    from nurbs_cnc.core.machine import load_machine
+
+    scales = units.machine_scales(load_machine(machine))
 
     joints = _by_step(bag["/cnc/joint_states"], ts_ns)
     n = max(joints)                                        # N: the state after the last step
@@ -89,16 +95,19 @@ def recorded_arrays(bag: dict, ts_ns: int, axes: int) -> dict:
         o = m.pose.orientation
         return [m.pose.position.x, m.pose.position.y, m.pose.position.z], axis_from_quaternion(o.x, o.y, o.z, o.w)
 
+    def axes(values):
+        return units.from_si(np.array(values), scales)
+
     return {
-        "measured": np.array([joints[k].position for k in ks]),
-        "measured_velocity": np.array([joints[k].velocity for k in ks]),
+        "measured": axes([joints[k].position for k in ks]),
+        "measured_velocity": axes([joints[k].velocity for k in ks]),
         "effort": np.array([joints[k + 1].effort for k in ks]),
-        "axis_reference": np.array([points[k].positions for k in ks]),
-        "axis_reference_velocity": np.array([points[k].velocities for k in ks]),
-        "axis_reference_acceleration": np.array([points[k].accelerations for k in ks]),
-        "tool_reference": np.array([pose(refs[k])[0] for k in ks]),
+        "axis_reference": axes([points[k].positions for k in ks]),
+        "axis_reference_velocity": axes([points[k].velocities for k in ks]),
+        "axis_reference_acceleration": axes([points[k].accelerations for k in ks]),
+        "tool_reference": units.from_si(np.array([pose(refs[k])[0] for k in ks])),
         "tool_reference_axis": np.array([pose(refs[k])[1] for k in ks]),
-        "tool_position": np.array([pose(tools[k])[0] for k in ks]),
+        "tool_position": units.from_si(np.array([pose(tools[k])[0] for k in ks])),
         "tool_axis": np.array([pose(tools[k])[1] for k in ks]),
         "effort_answers": len({(_ns(m.header.stamp), m.name[0]) for m in bag.get("/cnc/axis_effort", ())}),
         "steps": n,
@@ -110,13 +119,16 @@ def _offline(document, params_file):
     return run_offline(prepare_program(document, config), config)
 
 
-def _compare(recorded: dict, offline, tol: float = 1e-9) -> None:
+def _compare(recorded: dict, offline, tol: float = 0.0) -> None:
+    """The graph equals the offline run to the bit, compared in mm and rad (the offline pipeline
+    sends its numbers through the messages' SI round trip too); only the tool state's axis, which
+    the offline run keeps as the forward kinematics gives it, differs by its quaternion's round trip."""
     assert recorded["steps"] == offline.series["time"].size
     for name in ("measured", "measured_velocity", "effort", "axis_reference", "axis_reference_velocity",
                  "axis_reference_acceleration", "tool_reference", "tool_reference_axis", "tool_position",
                  "tool_axis"):
         diff = np.max(np.abs(recorded[name] - offline.series[name]))
-        assert diff <= tol, f"{name}: graph and offline differ by {diff}"
+        assert diff <= (max(tol, 1e-14) if name == "tool_axis" else tol), f"{name}: graph and offline differ by {diff}"
 
 
 def _no_process_left(outcome) -> None:
@@ -177,7 +189,7 @@ def test_spiral_graph_reproduces_the_offline_run(tmp_path):
     assert outcome.plant["rtf"] <= 1.02
     _check_pacing_figures(outcome, read_bag(bag))
     _no_process_left(outcome)
-    recorded = recorded_arrays(read_bag(bag), 1_000_000, 5)
+    recorded = recorded_arrays(read_bag(bag), 1_000_000, "five_axis_trt")
     assert recorded["effort_answers"] == 5 * recorded["steps"]           # the recorder lost nothing
     _compare(recorded, _offline(document, params_file))
 
@@ -193,7 +205,7 @@ def test_a_second_cycle_start_in_the_same_graph_repeats_the_run_exactly(tmp_path
     runs = split_runs(read_bag(bag))
     samples = {"/cnc/axis_effort", "/cnc/axis_reference", "/cnc/joint_states", "/cnc/tool_reference", "/cnc/tool_state"}
     assert [samples <= set(run) for run in runs] == [True, True]
-    first, second = (recorded_arrays(run, 1_000_000, 5) for run in runs)
+    first, second = (recorded_arrays(run, 1_000_000, "five_axis_trt") for run in runs)
     for name, value in first.items():
         assert np.array_equal(value, second[name]), name
     _compare(second, _offline(document, params_file))
@@ -214,8 +226,8 @@ def test_fan_graph_composed_and_separate_record_identical_data(tmp_path):
     composed, bag_b, _ = _run(tmp_path, "fan-b", document, FAN_PARAMS, single_process=True, record_answers=False)
     assert separate.status == composed.status == "done", (separate.summary(), composed.summary())
     _no_process_left(composed)
-    a = recorded_arrays(read_bag(bag_a), 1_000_000, 2)
-    b = recorded_arrays(read_bag(bag_b), 1_000_000, 2)
+    a = recorded_arrays(read_bag(bag_a), 1_000_000, "xy_table")
+    b = recorded_arrays(read_bag(bag_b), 1_000_000, "xy_table")
     assert a["effort_answers"] == 2 * a["steps"] and b["effort_answers"] == 0
     for name, value in a.items():
         assert name == "effort_answers" or np.array_equal(value, b[name]), name
@@ -310,7 +322,7 @@ def test_feed_hold_stops_on_the_path_and_resume_finishes_it(tmp_path):
     assert [a.success for a in answers] == [True, True], [a.message for a in answers]
     planned = _offline(document, params_file).series["time"].size
     assert outcome.plant["steps"] > planned + 200                       # the stop, the rest, the restart
-    recorded = recorded_arrays(read_bag(bag), 1_000_000, 5)
+    recorded = recorded_arrays(read_bag(bag), 1_000_000, "five_axis_trt")
     C = recorded["tool_reference"]
     speed = np.linalg.norm(np.diff(C, axis=0), axis=1) / 1e-3
     resting = np.flatnonzero(speed < 1e-9)

@@ -1,7 +1,8 @@
 """What a run's bag tells (issue 15, items 3 and 6), read with independent readers: log times in
 file order never decrease (mcap); the toolpath preview and the machine's URDF are recorded; /tf,
 read back with rosbags, composes to the forward kinematics of the recorded encoder positions to
-1e-9 m; the Foxglove layout names only topics the bag has."""
+1e-9 m; the Foxglove layout names only topics the bag has; every message is SI and the bag says so
+(item 2)."""
 from __future__ import annotations
 
 import json
@@ -14,6 +15,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "pipeline"))
 from toolpaths import spiral_document  # noqa: E402
 
+from nurbs_cnc.bag import units  # noqa: E402
 from nurbs_cnc.core.kinematics import kinematics_for  # noqa: E402
 from nurbs_cnc.core.machine import load_machine  # noqa: E402
 from nurbs_cnc.resources import config_path  # noqa: E402
@@ -108,13 +110,14 @@ def test_tf_composes_to_the_forward_kinematics_of_the_encoder_positions(messages
     tfs = messages["/tf"]
     assert len(tfs) == len(messages["/cnc/joint_states"])               # one per recorded joint state
     kinematics = kinematics_for("five_axis_trt")
+    scales = units.machine_scales(load_machine("five_axis_trt"))
     checked = 0
     for _, tf in tfs[::7]:
         edges = dict(static)
         edges.update({t.child_frame_id: (t.header.frame_id, t.transform) for t in tf.transforms})
         stamp = tf.transforms[0].header.stamp
         state = joints[stamp.sec * NS + stamp.nanosec]
-        pose = kinematics.forward(np.array([state.position]))
+        pose = kinematics.forward(units.from_si(np.array([state.position]), scales))     # m -> mm for the core
         tool_in_workpiece = np.linalg.inv(_compose(edges, "workpiece")) @ _compose(edges, "tool")
         assert np.max(np.abs(tool_in_workpiece[:3, 3] - pose.C[0] * 1e-3)) < 1e-9
         assert np.max(np.abs(tool_in_workpiece[:3, 2] - pose.O[0])) < 1e-9
@@ -134,7 +137,7 @@ def test_the_derived_errors_follow_the_recorded_streams(messages):
         p, r = actual[stamp].pose.position, reference[stamp].pose.position
         assert tracking == pytest.approx(np.linalg.norm([p.x - r.x, p.y - r.y, p.z - r.z]), abs=1e-12)
         assert 0.0 <= contour <= tracking + 1e-12
-        assert 0.0 <= feed < 250.0 and 0.0 <= commanded <= 200.0 * 1.01
+        assert 0.0 <= feed < 0.25 and 0.0 <= commanded <= 0.2 * 1.01          # m/s: v_max is 200 mm/s
     tracking = by_stamp("/cnc/tracking_error")
     assert list(next(iter(tracking.values())).name) == ["x", "y", "z", "a", "c"]
 
@@ -167,3 +170,45 @@ def test_the_foxglove_layout_names_only_topics_the_bag_has(messages):
         else:
             stack += [node["first"], node["second"]]
     assert placed == set(layout["configById"])
+
+
+def test_every_message_is_si_and_the_bag_says_so(run_bag, messages):
+    """REP 103 magnitudes, checked against the program in mm: the spiral's tool tips lie in its
+    bounding box scaled by 1e-3, the tool state is the forward kinematics of the joint states in
+    metres, velocities in m/s stay under v_max = 0.2 m/s; rotary axes stay in rad."""
+    import yaml
+
+    from nurbs_cnc.bag.reader import BagReader
+
+    custom = yaml.safe_load((run_bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]["custom_data"]
+    assert custom == {units.UNITS_KEY: units.SI}
+    assert units.bag_units(BagReader(run_bag).metadata.custom_data) == units.SI
+    document = spiral_document(turns=1.0, points=41)
+    tips = document.spline().position(np.linspace(*document.domain, 2001))
+    low, high = tips.min(axis=0) * 1e-3, tips.max(axis=0) * 1e-3
+    reference = np.array([[m.pose.position.x, m.pose.position.y, m.pose.position.z]
+                          for _, m in messages["/cnc/tool_reference"]])
+    assert np.all(reference >= low - 1e-7) and np.all(reference <= high + 1e-7)   # 0.1 um: between samples
+    assert np.max(np.abs(reference)) > 0.01                               # metres, not kilometres
+    (_, path), = messages["/cnc/toolpath_path"]
+    preview = np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in path.poses])
+    assert np.max(np.abs(preview - tips[np.linspace(0, 2000, len(preview)).astype(int)])) > 1.0  # not mm
+    assert np.all(preview >= low - 1e-7) and np.all(preview <= high + 1e-7)
+    kinematics = kinematics_for("five_axis_trt")
+    scales = units.machine_scales(load_machine("five_axis_trt"))
+    states = {m.header.stamp.sec * NS + m.header.stamp.nanosec: m for _, m in messages["/cnc/joint_states"]}
+    tools = {m.header.stamp.sec * NS + m.header.stamp.nanosec: m for _, m in messages["/cnc/tool_state"]}
+    checked = 0
+    for stamp in sorted(tools)[::50]:
+        q = np.array([states[stamp].position])
+        fk = kinematics.forward(q * scales).C[0] * 1e-3
+        p = tools[stamp].pose.position
+        assert np.max(np.abs(np.array([p.x, p.y, p.z]) - fk)) < 2e-6   # true axes vs 1 um encoders
+        checked += 1
+    assert checked > 20
+    velocity = np.array([m.velocity for _, m in messages["/cnc/joint_states"]])
+    assert np.max(np.abs(velocity[:, :3])) < 0.2 * 1.05                   # m/s of the linear axes
+    angles = np.array([m.position for _, m in messages["/cnc/joint_states"]])[:, 3:]
+    assert 0.1 < np.max(np.abs(angles)) < 2 * np.pi + 1                    # rad: the spiral tilts A and turns C
+    points = [p for _, m in messages["/cnc/axis_reference"] for p in m.points]
+    assert np.max(np.abs([p.positions[:3] for p in points])) < 0.5        # the machine's strokes, in m

@@ -58,6 +58,7 @@ from pathlib import Path
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.parameter import Parameter
 
+from nurbs_cnc.bag import units
 from nurbs_cnc.bag.metadata import BagMetadata
 from nurbs_cnc.bag.ordering import LogTimeOrder
 from nurbs_cnc.bag.qos import adapt_request_to_offers
@@ -121,7 +122,7 @@ class RecorderOptions:
     def writer_options(self) -> WriterOptions:
         return WriterOptions(compression=self.compression, chunk_size=self.chunk_size,
                              chunk_interval=self.chunk_interval if self.chunk_interval > 0 else None,
-                             fsync=self.fsync)
+                             fsync=self.fsync, custom_data=units.custom_data())
 
 
 OUTPUT = Setting("output", str, "", "bag directory to create", unset="",

@@ -1,7 +1,7 @@
 """drive_plant: the simulated drives of a machine, the master of simulation time.
 
-Lockstep: the plant publishes ``joint_states`` (encoder positions, velocity estimates, the
-efforts held over the last sample; stamp t_k) and ``/clock`` = t_k (every ``clock_every`` steps:
+Lockstep: the plant publishes ``joint_states`` (encoder positions [m | rad], velocity estimates
+[m/s | rad/s], the efforts held over the last sample [V]; stamp t_k) and ``/clock`` = t_k (every ``clock_every`` steps:
 the look-ahead needs no finer time), and advances to t_k+1 only
 when every axis answered step k on ``axis_effort``. Start-up handshake: a run is armed by the
 interpolator's ``run_state`` running (N samples); the plant resets to the first axis reference
@@ -49,7 +49,7 @@ from std_msgs.msg import String
 from std_srvs.srv import SetBool
 from trajectory_msgs.msg import JointTrajectory
 
-from nurbs_cnc.bag import cdr
+from nurbs_cnc.bag import cdr, units
 from nurbs_cnc.core.errors import InputError, NurbsCncError
 from nurbs_cnc.core.kinematics import kinematics_for
 from nurbs_cnc.core.kinematics.quaternion import quaternion_from_axis
@@ -80,6 +80,7 @@ class DrivePlantNode(Node):
         self.machine = load_machine(self.params["machine"], reuse=machine)
         self.kinematics = kinematics_for(self.machine)
         self.axes = self.machine.axis_names
+        self.scales = tuple(units.machine_scales(self.machine).tolist())   # mm | rad per SI unit
         self.ts_ns = cdr.sample_period_ns(self.machine.sample_time)
         self.diagnostics = Diagnostics(self)
         self.joint_pub = self.create_publisher(JointState, common.JOINT_STATES, qos.STREAM)
@@ -164,7 +165,8 @@ class DrivePlantNode(Node):
             return
         if k0 == 0 and n:
             self.reference_high = -1
-            self.start_pose = (q[0].tolist(), v[0].tolist() if v.shape == q.shape else None)
+            self.start_pose = (units.from_si_row(q[0].tolist(), self.scales),
+                               units.from_si_row(v[0].tolist(), self.scales) if v.shape == q.shape else None)
         self.reference_high = max(self.reference_high, k0 + n - 1)
         self.last_reference = time.monotonic()
         if self.state == "armed":
@@ -201,7 +203,9 @@ class DrivePlantNode(Node):
         self.clock_pub.publish(self.clock_msg)
 
     def _publish_joints(self, sample, sec, nsec) -> None:
-        self.joint_pub.publish(self.joint_layout.encode(sec, nsec, sample.position, sample.velocity, sample.effort))
+        scales, to_si = self.scales, units.to_si_row
+        self.joint_pub.publish(self.joint_layout.encode(sec, nsec, to_si(sample.position, scales),
+                                                        to_si(sample.velocity, scales), sample.effort))
         self.last_publish = time.monotonic()
 
     def _on_effort(self, raw: bytes) -> None:
@@ -259,7 +263,7 @@ class DrivePlantNode(Node):
         done = self.tool.push(k, true_position)
         if done is not None:
             k0, tips, axes = done
-            self.tool_queue.extend(zip(range(k0, k0 + len(tips)), tips.tolist(), axes.tolist()))
+            self.tool_queue.extend(zip(range(k0, k0 + len(tips)), units.to_si(tips).tolist(), axes.tolist()))
 
     def _publish_tool(self, count: int | None = None) -> None:
         """Publish ``count`` queued tool states (all when None), oldest first."""

@@ -4,7 +4,7 @@ Subscribes ``toolpath`` and ``feed_profile`` (latched; paired by the toolpath di
 ``/clock``. Service ``~/cycle_start`` (Trigger) starts a run: ``run_state`` goes to running with
 the run's sample count N (refused while the drive plant still runs or waits to start a run:
 the new references would overtake the ones it executes), and ``tool_reference`` (geometry_msgs/PoseStamped, stamp t_k = k Ts,
-position = tool tip [mm], orientation z-axis = tool axis) is published in aligned blocks of the
+position = tool tip [m], orientation z-axis = tool axis) is published in aligned blocks of the
 ReferenceStage while k < clock + lookahead.
 
 ``~/feed_hold`` (SetBool): true stops the tool along the path - from the first sample not yet
@@ -34,7 +34,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
-from nurbs_cnc.bag import cdr
+from nurbs_cnc.bag import cdr, units
 from nurbs_cnc.core.errors import NurbsCncError
 from nurbs_cnc.core.feed import FeedLimits
 from nurbs_cnc.core.machine import Machine, load_machine
@@ -274,7 +274,7 @@ class InterpolatorNode(Node):
         pub, ts_ns, encode = self.reference_pub, self.ts_ns, self._layout.encode
         while self.next_block < stage.n_blocks and self.next_block * stage.block_size < self.clock_k + lookahead:
             block = stage.block(self.next_block)
-            for i, (p, q) in enumerate(zip(block.position.tolist(), block.quaternion.tolist())):
+            for i, (p, q) in enumerate(zip(units.to_si(block.position).tolist(), block.quaternion.tolist())):
                 sec, nsec = cdr.step_stamp(block.k0 + i, ts_ns)
                 pub.publish(encode(sec, nsec, p + q))          # pre-serialized PoseStamped (bag/cdr.py)
             self.next_block += 1

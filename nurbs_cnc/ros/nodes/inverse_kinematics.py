@@ -13,12 +13,13 @@ check_strokes (read at each run's start).
 """
 from __future__ import annotations
 
+import numpy as np
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
-from nurbs_cnc.bag import cdr
+from nurbs_cnc.bag import cdr, units
 from nurbs_cnc.core.errors import InputError, NurbsCncError
 from nurbs_cnc.core.kinematics import kinematics_for
 from nurbs_cnc.core.kinematics.quaternion import axis_from_quaternion
@@ -44,6 +45,7 @@ class InverseKinematicsNode(Node):
         self.params = declare(self, PARAMS)
         self.machine = load_machine(self.params["machine"], reuse=machine)
         self.kinematics = kinematics_for(self.machine)
+        self.scales = units.machine_scales(self.machine, self.kinematics.axis_names)
         self.ts = self.machine.sample_time
         self.ts_ns = cdr.sample_period_ns(self.ts)
         self.diagnostics = Diagnostics(self)
@@ -101,7 +103,7 @@ class InverseKinematicsNode(Node):
             if (k1 - 1) not in self.poses:
                 return
             rows = [self.poses.pop(k) for k in range(k0, k1)]
-            tips = [r[0] for r in rows]
+            tips = units.from_si(np.array([r[0] for r in rows]))
             axes = [axis_from_quaternion(*r[1]) for r in rows]
             try:
                 chunk = stage.push(k0, tips, axes)
@@ -123,7 +125,9 @@ class InverseKinematicsNode(Node):
             layout = self._trajectory_layouts[chunk.n] = check_layout(cdr.JointTrajectoryLayout(
                 self.kinematics.axis_names, chunk.n, self.ts_ns))
         sec, nsec = cdr.step_stamp(chunk.k0, self.ts_ns)
-        self.publisher.publish(layout.encode(sec, nsec, chunk.position, chunk.velocity, chunk.acceleration))
+        to_si, scales = units.to_si, self.scales
+        self.publisher.publish(layout.encode(sec, nsec, to_si(chunk.position, scales), to_si(chunk.velocity, scales),
+                                             to_si(chunk.acceleration, scales)))
 
 
 def main(argv=None) -> int:

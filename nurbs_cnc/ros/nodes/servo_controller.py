@@ -21,7 +21,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
-from nurbs_cnc.bag import cdr
+from nurbs_cnc.bag import cdr, units
 from nurbs_cnc.core.control import build_controller
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.core.machine import Machine, load_machine
@@ -46,6 +46,7 @@ class ServoControllerNode(Node):
         self.machine = load_machine(self.params["machine"], reuse=machine)
         self.axis = self.params["axis"]
         self.machine.axis(self.axis)                 # unknown axis -> InputError naming the axes
+        self.scale = float(units.machine_scales(self.machine, [self.axis])[0])   # SI messages -> mm | rad
         config = RunConfig.from_parameters(self.params)
         self.stage = ServoStage(self.axis, build_controller(self.machine, self.axis, config.controller_spec()))
         self.ts_ns = cdr.sample_period_ns(self.machine.sample_time)
@@ -102,13 +103,21 @@ class ServoControllerNode(Node):
         if k0 == 0:
             self.generation += 1
             self.refs.clear()
-        self.refs.update(zip(range(k0, k0 + q.shape[0]), zip(q[:, j].tolist(), v[:, j].tolist(), a[:, j].tolist())))
+        scale, from_si = self.scale, units.from_si
+        self.refs.update(zip(range(k0, k0 + q.shape[0]), zip(from_si(q[:, j], scale).tolist(),
+                                                             from_si(v[:, j], scale).tolist(),
+                                                             from_si(a[:, j], scale).tolist())))
         if self.pending is not None:
             self._answer(*self.pending)
 
     def _joint_sample(self, raw: bytes) -> tuple:
-        """(sec, nsec, position, velocity) of this axis in a joint state; the layout of the
-        plant's messages is learnt from the first one."""
+        """(sec, nsec, position, velocity) of this axis in a joint state [mm | rad, /s]."""
+        sec, nsec, position, velocity = self._joint_sample_si(raw)
+        return sec, nsec, position * self.scale, velocity * self.scale
+
+    def _joint_sample_si(self, raw: bytes) -> tuple:
+        """(sec, nsec, position, velocity) of this axis in a joint state, as sent [m | rad, /s];
+        the layout of the plant's messages is learnt from the first one."""
         layout = self._joints
         if layout is not None and layout.matches(raw):
             sec, nsec = layout.stamp(raw)
