@@ -165,7 +165,11 @@ def render_summary(data: RunData, metrics: RunMetrics, figures: dict[str, Path] 
         lines.append(f"Real-time factor {number(rt.factor, 4)} ({number(rt.sim_s)} simulated s in {number(rt.wall_s)} "
                      f"wall s; longest wall step {number(rt.max_step_wall_s * 1e3, 4)} ms)."
                      + (f" Reported on /diagnostics: {number(rt.reported, 4)}." if rt.reported is not None else ""))
-    alarms = [d for d in data.diagnostics if d.level >= 1]
+    alarms, seen = [], set()
+    for d in data.diagnostics:          # a periodic status repeats its warning every second: list it once
+        if d.level >= 1 and (d.name, d.level, d.message) not in seen:
+            seen.add((d.name, d.level, d.message))
+            alarms.append(d)
     if alarms:
         lines += ["", "## Diagnostics (warnings and errors)", ""]
         lines += _table(["t [s]", "level", "name", "message"],

@@ -2,12 +2,14 @@
 independent CDR implementation, not the rclpy code the extractor deserializes with)."""
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass, field
 
 import numpy as np
 from rosbags.typesys import Stores, get_typestore
 
+from nurbs_cnc.bag import units
 from nurbs_cnc.bag.writer import BagWriter, TopicInfo, WriterOptions
 from nurbs_cnc.core.kinematics.quaternion import quaternion_from_axis
 
@@ -112,19 +114,29 @@ class RunArrays:
 
 def write_contract_bag(path, run: RunArrays, *, rtf: float = 2.0, namespace: str = "/cnc", points: int = 50,
                        chunk_size: int = 64 * 1024, skip: set = frozenset(), roles=None, cycles: int = 1,
-                       cycle_offset_mm: float = 0.0) -> None:
+                       cycle_offset_mm: float = 0.0, si: bool = False, machine=None) -> None:
     """A bag as the node graph records it: latched documents first, then per sample k the tool
     reference, the axis references (``points`` per message, sent ahead), the joint state, one
     effort per axis and the tool state; receive times advance ``1/rtf`` wall s per simulated s.
     ``skip``: (role, k) pairs left out; ``roles``: the stream roles to write (default all);
     ``cycles``: cycle starts in the same graph, cycle c's measured positions moved by
-    c * ``cycle_offset_mm``."""
+    c * ``cycle_offset_mm``. ``si``: the messages in m and rad and the bag's custom_data saying so, as
+    the graph records since the messages went SI (``machine`` gives the axes' units); otherwise mm,
+    with no units key, as the graph recorded before."""
+    custom = {}
+    if si:
+        scales = units.machine_scales(machine)
+        run = dataclasses.replace(run, **{name: units.to_si(getattr(run, name), scales) for name in (
+            "axis_reference", "axis_reference_velocity", "axis_reference_acceleration", "measured",
+            "measured_velocity")}, tool_reference=units.to_si(run.tool_reference),
+            tool_position=units.to_si(run.tool_position))
+        custom = units.custom_data()
     roles = set(roles or ("tool_reference", "axis_reference", "joint_states", "axis_effort", "tool_state",
                           "diagnostics"))
     types = {"tool_reference": "geometry_msgs/msg/PoseStamped", "axis_reference": "trajectory_msgs/msg/JointTrajectory",
              "joint_states": "sensor_msgs/msg/JointState", "axis_effort": "sensor_msgs/msg/JointState",
              "tool_state": "geometry_msgs/msg/PoseStamped", "clock": "rosgraph_msgs/msg/Clock"}
-    options = WriterOptions(chunk_size=chunk_size, chunk_interval=None)
+    options = WriterOptions(chunk_size=chunk_size, chunk_interval=None, custom_data=custom)
     with BagWriter(path, options) as writer:
         topic = {}
         for suffix in list(run.documents) + ["run_state"]:

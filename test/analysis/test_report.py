@@ -33,9 +33,30 @@ def test_bag_arrays_equal_the_offline_run(xy_run, xy_bag):
     np.testing.assert_array_equal(data.time, result.time)
     for name in SERIES:
         np.testing.assert_array_equal(getattr(data, name), getattr(result, name), err_msg=name)
-    np.testing.assert_array_equal(data.actual, result.actual)        # IK of FK(true) on an X-Y table
+    # IK of FK(true) on an X-Y table, FK through its metres on tool_state and back: within one ulp
+    np.testing.assert_array_max_ulp(data.actual, result.actual, maxulp=1)
     assert data.toolpath.to_json() == xy_run.program.toolpath.to_json()
     assert data.feed.profile.duration == xy_run.program.profile.duration
+
+
+def test_an_si_bag_and_an_old_mm_bag_give_the_same_run(xy_run, xy_bag, tmp_path):
+    """The bag of xy_bag written as the graph records now (m, rad, custom_data nurbs_cnc.units: SI):
+    the report's arrays are the mm bag's (the metres back in mm, exactly the nodes' conversion), and
+    so are its numbers."""
+    from nurbs_cnc.bag import units
+    from nurbs_cnc.bag.reader import BagReader
+
+    xy_run.bag(tmp_path / "si", si=True, machine=xy_run.program.machine)
+    assert units.bag_units(BagReader(tmp_path / "si").metadata.custom_data) == units.SI
+    assert units.bag_units(BagReader(xy_bag).metadata.custom_data) == units.MM      # no key: an old bag
+    si, mm = extract_run(tmp_path / "si"), extract_run(xy_bag)
+    for name in SERIES + ("actual",):
+        np.testing.assert_array_max_ulp(getattr(si, name), getattr(mm, name), maxulp=1, dtype=float)
+    assert np.max(np.abs(si.tool_position)) > 10.0                                  # mm, not m
+    a, b = compute_metrics(si), compute_metrics(mm)
+    assert a.cycle.reference_motion_s == b.cycle.reference_motion_s
+    assert a.base["tool_tip_tracking_error_mm"]["max"] == pytest.approx(b.base["tool_tip_tracking_error_mm"]["max"],
+                                                                          rel=1e-9)
 
 
 def test_bag_metrics_agree_with_the_offline_pipeline(xy_run, xy_bag):

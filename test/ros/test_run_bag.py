@@ -212,3 +212,69 @@ def test_every_message_is_si_and_the_bag_says_so(run_bag, messages):
     assert 0.1 < np.max(np.abs(angles)) < 2 * np.pi + 1                    # rad: the spiral tilts A and turns C
     points = [p for _, m in messages["/cnc/axis_reference"] for p in m.points]
     assert np.max(np.abs([p.positions[:3] for p in points])) < 0.5        # the machine's strokes, in m
+
+
+def _stamp_ns(stamp) -> int:
+    return stamp.sec * NS + stamp.nanosec
+
+
+def test_every_header_stamp_follows_the_clock(messages):
+    """use_sim_time on every node of the run: one time base, the plant's /clock, for every
+    header stamp in the bag (a wall-clock stamp would lie decades after the run's last /clock)."""
+    clocks = [_stamp_ns(m.clock) for _, m in messages["/clock"]]
+    low, high = min(clocks), max(clocks)
+    assert low == 0 and high > 1 * NS
+    checked = set()
+    for topic, items in messages.items():
+        for _, m in items:
+            headers = [m.header] if hasattr(m, "header") else []
+            headers += [t.header for t in getattr(m, "transforms", ())]
+            for header in headers:
+                assert low <= _stamp_ns(header.stamp) <= high, (topic, header.stamp)
+                checked.add(topic)
+    assert {"/diagnostics", "/cnc/toolpath_path", "/cnc/joint_states", "/tf"} <= checked, sorted(checked)
+
+
+def _periodic(messages) -> dict:
+    """status name -> [(log time, {key: value}, level, message, hardware_id)] of /diagnostics."""
+    out: dict[str, list] = {}
+    for log_time, array in messages["/diagnostics"]:
+        for s in array.status:
+            out.setdefault(s.name, []).append((log_time, {v.key: v.value for v in s.values}, s.level, s.message,
+                                               s.hardware_id))
+    return out
+
+
+def test_every_component_reports_its_status_at_1_hz(messages):
+    """diagnostic_updater's shape: one status per component and axis with its hardware_id; the
+    servos' tracking error and the plant's efforts agree with the recorded streams."""
+    statuses = _periodic(messages)
+    axes = ("x", "y", "z", "a", "c")
+    names = {"fitter: fit", "feed_scheduler: schedule", "interpolator: reference", "inverse_kinematics: ik",
+             "drive_plant: lockstep", *(f"servo_{a}: axis {a}" for a in axes), *(f"drive_plant: axis {a}" for a in axes)}
+    assert names <= set(statuses), sorted(names - set(statuses))
+    hardware = {h for items in statuses.values() for *_, h in items}
+    assert {f"five_axis_trt/{p}" for p in (*axes, "fitter", "feed_scheduler", "interpolator", "inverse_kinematics",
+                                            "drive_plant")} <= hardware
+    logs = [t for items in messages.values() for t, _ in items]
+    lifetime_s = (max(logs) - min(logs)) / NS
+    for name in names:
+        assert len(statuses[name]) <= lifetime_s + 3, (name, len(statuses[name]), lifetime_s)   # ~1 Hz, not per step
+    joints = {_stamp_ns(m.header.stamp): m for _, m in messages["/cnc/joint_states"]}
+    points = {}
+    for _, traj in messages["/cnc/axis_reference"]:
+        for i, p in enumerate(traj.points):
+            points[_stamp_ns(traj.header.stamp) + i * 1_000_000] = p
+    common = sorted(set(points) & set(joints))
+    for j, axis in enumerate(axes):
+        unit = "m" if j < 3 else "rad"
+        bag_error = max(abs(points[t].positions[j] - joints[t].position[j]) for t in common)
+        reported = max(float(v[f"tracking_error_max_{unit}"]) for _, v, *_ in statuses[f"servo_{axis}: axis {axis}"])
+        assert reported == pytest.approx(bag_error, rel=1e-9, abs=1e-15), axis
+        plant = statuses[f"drive_plant: axis {axis}"]
+        assert sum(int(v["saturated_steps"]) for _, v, *_ in plant) == 0
+        effort = max(abs(m.effort[j]) for m in joints.values())
+        assert max(float(v["effort_peak_V"]) for _, v, *_ in plant) == pytest.approx(effort, rel=1e-12)
+    lockstep = [v for _, v, *_ in statuses["drive_plant: lockstep"] if v["state"] in ("running", "done")]
+    assert lockstep and all(0.0 < float(v["watchdog_margin_s"]) <= float(v["watchdog_timeout_s"]) for v in lockstep)
+    assert any(float(v["rtf"]) > 0.0 for v in lockstep)

@@ -178,7 +178,9 @@ class _Client:
                 except (KeyError, ValueError):
                     pass
             if int.from_bytes(status.level, "little") >= 2 if isinstance(status.level, bytes) else status.level >= 2:
-                self.errors.append(f"{status.name}: {status.message}")
+                text = f"{status.name}: {status.message}"
+                if text not in self.errors:           # a periodic status repeats its error every second
+                    self.errors.append(text)
 
     def spin(self, seconds: float) -> None:
         end = time.monotonic() + seconds
@@ -313,7 +315,8 @@ def run_graph(request: RunRequest) -> RunOutcome:
         claim = environment.claim_domain_id()
         domain_id = claim.domain_id
     log_dir = Path(request.log_dir or tempfile.mkdtemp(prefix="nurbs_cnc-run-"))
-    parameters = {"machine": machine, **request.parameters}
+    # every node on simulated time: all stamps of a run follow the plant's /clock
+    parameters = {"machine": machine, "use_sim_time": True, **request.parameters}
     spec = GraphSpec(axes, request.params_file, parameters, {
         "fitter": {"program": str(request.program)},
         "drive_plant": {"realtime": bool(request.realtime), "watchdog_timeout": float(request.watchdog_timeout)},

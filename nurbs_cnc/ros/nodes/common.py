@@ -41,6 +41,12 @@ RUN_STATE_SUBSCRIPTION = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
+def hardware_id(machine: str, part: str) -> str:
+    """``<machine>/<part>``, ``part`` an axis or a node: the hardware_id of a periodic status
+    (``machine`` a machine name or the path of its file)."""
+    return f"{Path(machine).stem}/{part}"
+
+
 def state_message(node: str, state: str, **fields) -> str:
     return json.dumps({"node": node, "state": state, **fields}, default=str)
 

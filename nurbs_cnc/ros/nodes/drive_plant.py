@@ -42,8 +42,9 @@ import collections
 import time
 
 from geometry_msgs.msg import PoseStamped
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rosgraph_msgs.msg import Clock
+from rosgraph_msgs.msg import Clock as ClockMessage
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import SetBool
@@ -58,7 +59,7 @@ from nurbs_cnc.io.urdf import machine_urdf
 from nurbs_cnc.pipeline.pacing import Pacer
 from nurbs_cnc.ros import qos
 from nurbs_cnc.ros.bag_bridge import check_layout
-from nurbs_cnc.ros.diagnostics import ERROR, OK, WARN, Diagnostics
+from nurbs_cnc.ros.diagnostics import ERROR, OK, WARN, Diagnostics, PeakMonitor, Updater
 from nurbs_cnc.ros.nodes import common
 from nurbs_cnc.ros.nodes.parameters import parameters_of
 from nurbs_cnc.ros.params import declare
@@ -85,7 +86,7 @@ class DrivePlantNode(Node):
         self.diagnostics = Diagnostics(self)
         self.joint_pub = self.create_publisher(JointState, common.JOINT_STATES, qos.STREAM)
         self.tool_pub = self.create_publisher(PoseStamped, common.TOOL_STATE, qos.STREAM)
-        self.clock_pub = self.create_publisher(Clock, common.CLOCK, qos.STREAM)
+        self.clock_pub = self.create_publisher(ClockMessage, common.CLOCK, qos.STREAM)
         self.state_pub = self.create_publisher(String, common.RUN_STATE, qos.LATCHED)
         # the machine's URDF, latched as robot_state_publisher offers it (joint names = axis names)
         self.description_pub = self.create_publisher(String, common.ROBOT_DESCRIPTION, qos.LATCHED)
@@ -98,7 +99,9 @@ class DrivePlantNode(Node):
         if self.machine.kinematics == "xy_table":
             self.create_subscription(String, common.TOOLPATH, self._on_toolpath, qos.LATCHED)
         self.create_service(SetBool, "~/emergency_stop", self._on_emergency_stop)
-        self.create_timer(0.01, self._tick)
+        # the steady clock, not the node's: under use_sim_time the node's clock follows the /clock this
+        # plant publishes, and stands still exactly when the watchdog and the re-send are needed
+        self.create_timer(0.01, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.state, self.run, self.steps = "idle", 0, 0
         self.plant = self.tool = None
         self.start_pose = None
@@ -106,12 +109,60 @@ class DrivePlantNode(Node):
         self.efforts: dict[str, float] = {}
         self.joint_layout = check_layout(cdr.JointStateLayout(self.axes))
         self.effort_layouts = cdr.EffortLayouts(self.axes, check=check_layout)
-        self.clock_msg = Clock()
+        self.clock_msg = ClockMessage()
         self.tool_layout = check_layout(cdr.PoseStampedLayout("workpiece"))
         self._trajectories = cdr.TrajectoryDecoder(self.ts_ns, check=check_layout)
         self.pacer = Pacer(self.machine.sample_time)
         self.tool_queue: collections.deque = collections.deque()   # (k, tip, axis) not yet published
         self._publish_state()
+        self.efforts_seen = PeakMonitor(len(self.axes))          # efforts of the period [V]
+        self.saturated = [0] * len(self.axes)                    # steps at the DAC limit, per axis
+        self.longest_wait = 0.0                                  # for a complete answer [s], this period
+        self.status_at = (time.monotonic(), 0)
+        self.updater = Updater(self.diagnostics, self)
+        machine = self.params["machine"]
+        for i, axis in enumerate(self.axes):
+            self.updater.add(f"axis {axis}", common.hardware_id(machine, axis), lambda i=i: self._axis_status(i))
+        self.updater.add("lockstep", common.hardware_id(machine, NAME), self._lockstep_status)  # last: ends the period
+
+    # -- periodic statuses ----------------------------------------------------------------------
+    def _axis_status(self, i: int) -> tuple:
+        unit = "m" if self.scales[i] != 1.0 else "rad"
+        values = {"effort_peak_V": self.efforts_seen.peaks[i], "saturated_steps": self.saturated[i]}
+        sample = self._sample()
+        if sample is not None:
+            plant = self.plant.plants[i]
+            values.update({f"position_{unit}": units.to_si(sample.position[i], self.scales[i]),
+                           f"velocity_{unit}_s": units.to_si(sample.velocity[i], self.scales[i]),
+                           "dac_limit_V": plant.dac_limit})
+        return (WARN, "saturating", values) if self.saturated[i] else (OK, "ok", values)
+
+    def _sample(self):
+        """The plant's current sample, None before its first reset."""
+        try:
+            return None if self.plant is None else self.plant.sample
+        except InputError:
+            return None
+
+    def _lockstep_status(self) -> tuple:
+        now, k = time.monotonic(), self.plant.k if self.plant is not None else 0
+        since, k_since = self.status_at
+        rtf = (k - k_since) * self.machine.sample_time / (now - since) if now > since and k >= k_since else 0.0
+        timeout = self.params["watchdog_timeout"]
+        values = {"state": self.state, "run": self.run, "k": k, "steps": self.steps, "rtf": rtf,
+                  "watchdog_timeout_s": timeout, "longest_wait_s": self.longest_wait,
+                  "watchdog_margin_s": timeout - self.longest_wait, "resends": getattr(self, "resends", 0),
+                  "overruns": self.pacer.run.overruns}
+        level, message = ((ERROR, "emergency stop") if self.state == "estop" else
+                          (WARN, "slow answers") if self.longest_wait > 0.5 * timeout else (OK, self.state))
+        self._new_period()
+        return level, message, values
+
+    def _new_period(self) -> None:
+        self.efforts_seen.take()
+        self.saturated = [0] * len(self.axes)
+        self.longest_wait = 0.0
+        self.status_at = (time.monotonic(), self.plant.k if self.plant is not None else 0)
 
     # -- run state ------------------------------------------------------------------------------
     def _publish_state(self, **fields) -> None:
@@ -235,13 +286,20 @@ class DrivePlantNode(Node):
         plant = self.plant
         k = plant.k
         true_position = plant.sample.true_position
+        efforts = [self.efforts[a] for a in self.axes]
         try:
-            plant.apply(k, [self.efforts[a] for a in self.axes])
+            plant.apply(k, efforts)
         except Exception as error:  # noqa: BLE001 - a non-finite effort or the like ends the run
             self._estop(f"step {k} failed: {error}")
             return
         self.efforts.clear()
+        self.efforts_seen.add(*efforts)
+        for i, drive in enumerate(plant.plants):
+            if drive.saturated:
+                self.saturated[i] += 1
         now = time.monotonic()
+        if now - self.last_progress > self.longest_wait:
+            self.longest_wait = now - self.last_progress           # the watchdog's margin: timeout - this
         self.last_progress = now
         if plant.k == self.steps:
             self._queue_tool(k, true_position)
@@ -291,6 +349,7 @@ class DrivePlantNode(Node):
         self.start_pose = None              # the next run's references start with their own k = 0
         summary = self._summary()
         self._publish_state(**summary)
+        self.updater.force_update()                              # the run's last period
         self.diagnostics.publish(OK, "run", f"run {self.run} done: {self.steps} steps, real-time factor "
                                  f"{summary['rtf']:.3f}", **summary)
 
@@ -303,6 +362,7 @@ class DrivePlantNode(Node):
         summary = self._summary() if self.plant is not None and hasattr(self, "started") else {}
         self.diagnostics.publish(ERROR, "watchdog", f"emergency stop: {reason}", **fields)
         self._publish_state(reason=reason, **summary, **fields)
+        self.updater.force_update()
 
     # -- supervision ------------------------------------------------------------------------------
     def _tick(self) -> None:

@@ -20,7 +20,7 @@ from nurbs_cnc.core.errors import NurbsCncError
 from nurbs_cnc.core.machine import Machine, load_machine
 from nurbs_cnc.pipeline.config import RunConfig
 from nurbs_cnc.ros import qos
-from nurbs_cnc.ros.diagnostics import ERROR, OK, Diagnostics
+from nurbs_cnc.ros.diagnostics import ERROR, OK, Diagnostics, Updater
 from nurbs_cnc.ros.nodes import common
 from nurbs_cnc.ros.nodes.parameters import parameters_of
 from nurbs_cnc.ros.params import declare
@@ -44,10 +44,19 @@ class FeedSchedulerNode(Node):
         self.create_subscription(String, common.TOOLPATH, self._on_toolpath, qos.LATCHED)
         self.last_toolpath: str | None = None
         self.add_post_set_parameters_callback(self._on_parameters)
+        self.schedules = 0
+        self.last_schedule: dict = {}
+        self.updater = Updater(self.diagnostics, self)
+        self.updater.add("schedule", common.hardware_id(self.params["machine"], "feed_scheduler"), self._status)
 
     def _on_parameters(self, changed) -> None:
         if self.last_toolpath is not None and any(p.name in self.params for p in changed):
             self._schedule(self.last_toolpath)
+
+    def _status(self) -> tuple:
+        if not self.schedules:
+            return OK, "no feed profile yet", {"schedules": 0}
+        return OK, "ok", {"schedules": self.schedules, **self.last_schedule}
 
     def _on_toolpath(self, msg: String) -> None:
         self.last_toolpath = msg.data
@@ -70,6 +79,8 @@ class FeedSchedulerNode(Node):
                 result = schedule_feed(toolpath, self.machine, config)
                 document = FeedDocument.from_result(result, feed_limits(self.machine, config), source=source)
             self.publisher.publish(String(data=document.to_json()))
+            self.schedules += 1
+            self.last_schedule = {"duration_s": result.duration, "status": result.status.value}
             self.diagnostics.publish(OK, "schedule", f"feed profile of {toolpath.source.get('id')!r}: "
                                      f"{document.duration:.4f} s ({document.status})",
                                      duration_s=document.duration,

@@ -31,13 +31,13 @@ from rclpy.node import Node
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from nurbs_cnc.bag import cdr
+from nurbs_cnc.bag import cdr, units
 from nurbs_cnc.core.errors import NurbsCncError
 from nurbs_cnc.core.fitting.options import CONSTRAINTS, FitOptions
 from nurbs_cnc.core.machine import Machine, load_machine
 from nurbs_cnc.core.settings import settings_of
 from nurbs_cnc.ros import convert, qos
-from nurbs_cnc.ros.diagnostics import ERROR, OK, Diagnostics
+from nurbs_cnc.ros.diagnostics import ERROR, OK, Diagnostics, Updater
 from nurbs_cnc.ros.nodes import common
 from nurbs_cnc.ros.nodes.parameters import parameters_of
 from nurbs_cnc.ros.params import declare
@@ -118,6 +118,14 @@ class FitterNode(Node):
         self.create_service(Trigger, "~/fit_toolpath", self._on_fit)
         self.create_subscription(Path, common.CL_PATH, self._on_cl_path, qos.LATCHED)
         self.fits = 0
+        self.last_fit: dict = {}
+        self.updater = Updater(self.diagnostics, self)
+        self.updater.add("fit", common.hardware_id(self.params["machine"], "fitter"), self._status)
+
+    def _status(self) -> tuple:
+        if not self.fits:
+            return OK, "no toolpath fitted yet", {"fits": 0}
+        return OK, "ok", {"fits": self.fits, **self.last_fit}
 
     # -- fitting ------------------------------------------------------------------------------
     def _options(self):
@@ -155,10 +163,10 @@ class FitterNode(Node):
         self.path_pub.publish(self._preview(document))
         self.fits += 1
         report = report_of(document)
+        size = {"segments": report["segments"]} if "segments" in report else {"control_points": report["control_points"]}
+        self.last_fit = {"source": document.source.get("id"), "length_m": units.to_si(report["length_mm"]), **size}
         self.diagnostics.publish(OK, "fit", f"toolpath {document.source.get('id')!r} fitted and published",
-                                 length_mm=report["length_mm"],
-                                 **({"segments": report["segments"]} if "segments" in report
-                                    else {"control_points": report["control_points"]}))
+                                 **self.last_fit)
         return report
 
     def _preview(self, document) -> Path:

@@ -40,7 +40,7 @@ from nurbs_cnc.core.feed import FeedLimits
 from nurbs_cnc.core.machine import Machine, load_machine
 from nurbs_cnc.ros import convert, qos
 from nurbs_cnc.ros.bag_bridge import check_layout
-from nurbs_cnc.ros.diagnostics import ERROR, OK, Diagnostics
+from nurbs_cnc.ros.diagnostics import ERROR, OK, Diagnostics, Updater
 from nurbs_cnc.ros.nodes import common
 from nurbs_cnc.ros.nodes.parameters import parameters_of
 from nurbs_cnc.ros.params import declare
@@ -86,6 +86,8 @@ class InterpolatorNode(Node):
         self.plant_state: dict = {}
         self._state("idle")
         self.add_post_set_parameters_callback(self._on_parameters)
+        self.updater = Updater(self.diagnostics, self)
+        self.updater.add("reference", common.hardware_id(self.params["machine"], NAME), self._status)
 
     def _on_parameters(self, changed) -> None:
         """A new settle_time applies to the prepared program at once (and so to the next run)."""
@@ -94,6 +96,16 @@ class InterpolatorNode(Node):
                 self._prepare()
             except NurbsCncError as error:
                 self.diagnostics.publish(ERROR, "settle_time", f"cannot prepare the program: {error}")
+
+    def _status(self) -> tuple:
+        stage = self.stage
+        if stage is None:
+            return OK, "no program", {"run": self.run}
+        sent = min(self.next_block * stage.block_size, stage.n_samples)
+        values = {"run": self.run, "running": self.running, "samples_sent": sent, "samples": stage.n_samples,
+                  "lookahead_margin_samples": sent - self.clock_k if self.running else 0,
+                  "hold": "" if self.hold is None else "held"}
+        return OK, "held" if self.hold is not None else ("running" if self.running else "ok"), values
 
     # -- documents ------------------------------------------------------------------------------
     def _state(self, state: str, **fields) -> None:

@@ -28,7 +28,7 @@ from nurbs_cnc.pipeline.axis_reference import AxisReferenceStage
 from nurbs_cnc.pipeline.blocks import BLOCK
 from nurbs_cnc.ros import qos
 from nurbs_cnc.ros.bag_bridge import check_layout
-from nurbs_cnc.ros.diagnostics import ERROR, Diagnostics
+from nurbs_cnc.ros.diagnostics import ERROR, OK, Diagnostics, Updater
 from nurbs_cnc.ros.nodes import common
 from nurbs_cnc.ros.nodes.parameters import parameters_of
 from nurbs_cnc.ros.params import declare
@@ -59,6 +59,14 @@ class InverseKinematicsNode(Node):
         self.stage = None
         self.poses: dict[int, tuple] = {}
         self.faulted = False
+        self.updater = Updater(self.diagnostics, self)
+        self.updater.add("ik", common.hardware_id(self.params["machine"], NAME), self._status)
+
+    def _status(self) -> tuple:
+        stage = self.stage
+        values = {"run": self.run, "samples_done": 0 if stage is None else stage.next_pose,
+                  "samples": 0 if stage is None else stage.n_samples, "faulted": self.faulted}
+        return (ERROR, "fault", values) if self.faulted else (OK, "ok", values)
 
     def _on_state(self, msg: String) -> None:
         state = common.parse_state(msg.data)

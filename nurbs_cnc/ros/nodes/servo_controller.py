@@ -29,7 +29,7 @@ from nurbs_cnc.pipeline.config import RunConfig
 from nurbs_cnc.pipeline.servo import ServoStage
 from nurbs_cnc.ros import qos
 from nurbs_cnc.ros.bag_bridge import check_layout
-from nurbs_cnc.ros.diagnostics import ERROR, Diagnostics
+from nurbs_cnc.ros.diagnostics import ERROR, OK, Diagnostics, PeakMonitor, Updater
 from nurbs_cnc.ros.nodes import common
 from nurbs_cnc.ros.nodes.parameters import parameters_of
 from nurbs_cnc.ros.params import declare
@@ -75,11 +75,24 @@ class ServoControllerNode(Node):
         self._joint_index = None
         self._joints = None                           # layout of the plant's joint_states
         self._effort = check_layout(cdr.JointStateLayout([self.axis], (0, 0, 1)))
+        self.monitor = PeakMonitor(2)                       # tracking error [mm | rad], effort [V]
+        self.unit = "m" if self.machine.axis(self.axis).unit == "mm" else "rad"
+        self.updater = Updater(self.diagnostics, self)
+        self.updater.add(f"axis {self.axis}", common.hardware_id(self.params["machine"], self.axis), self._status)
+
+    def _status(self) -> tuple:
+        steps, (error, effort), (last_error, _) = self.monitor.take()
+        to_si, scale = units.to_si, self.scale
+        return OK, "ok", {"run": self.run, "k": self.stage.last_step, "steps": steps,
+                          f"tracking_error_max_{self.unit}": to_si(error, scale),
+                          f"tracking_error_{self.unit}": to_si(last_error, scale), "effort_peak_V": effort}
 
     def _on_state(self, msg: String) -> None:
         state = common.parse_state(msg.data)
         if state.get("node") == "drive_plant" and state.get("state") == "running":
             self.plant_run = max(self.plant_run, int(state.get("run", 0)))
+        elif state.get("node") == "drive_plant" and state.get("state") in ("done", "estop"):
+            self.updater.force_update()                      # the run's last period
 
     def _on_reference(self, raw: bytes) -> None:
         try:
@@ -166,6 +179,7 @@ class ServoControllerNode(Node):
         except Exception as error:  # noqa: BLE001 - a controller fault must reach /diagnostics
             self.diagnostics.publish(ERROR, "servo", f"axis {self.axis!r} failed at step {k}: {error}")
             return
+        self.monitor.add(ref[0] - position, effort)
         self._send(stamp, effort)
 
     def _send(self, stamp, effort: float) -> None:
