@@ -1,7 +1,8 @@
 """Feed hold: stop along the path with the jerk limit, and resume from rest (Sec. 4.5 pieces).
 
-A run's displacement is a :class:`FeedTimeline`: consecutive entries (t0, profile, s0) with
-s(t) = s0 + profile.s(t - t0) on [t0, next t0). The planned schedule is its only entry; a hold
+A run's displacement is a :class:`FeedTimeline`: consecutive entries (t0, profile, s0, offset)
+with s(t) = s0 + profile.s(t - t0 + offset) on [t0, next t0) (offset: where in its own time the
+profile joins, see nurbs_cnc.pipeline.feed_override). The planned schedule is its only entry; a hold
 appends a stop, a resume the re-planned remainder:
 
 * :func:`plan_hold` - from the first time t >= t_h at which the tangential acceleration is zero
@@ -24,7 +25,8 @@ from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.core.feed import ConstraintCurve, FeedProfile, FeedScheduler, Transition
 from nurbs_cnc.core.feed.profile import profile_from_pieces
 
-__all__ = ["FeedTimeline", "HoldPlan", "plan_hold", "plan_resume", "remaining_curve", "sample_count"]
+__all__ = ["FeedTimeline", "HoldPlan", "plan_hold", "plan_resume", "remaining_curve", "sample_count", "shift_pieces",
+           "zero_acceleration"]
 
 
 @dataclass(frozen=True)
@@ -32,6 +34,7 @@ class _Entry:
     t0: float
     profile: FeedProfile
     s0: float
+    offset: float = 0.0
 
 
 class FeedTimeline:
@@ -50,11 +53,12 @@ class FeedTimeline:
     @property
     def duration(self) -> float:
         last = self.entries[-1]
-        return last.t0 + last.profile.duration
+        return last.t0 + last.profile.duration - last.offset
 
-    def then(self, t0: float, profile: FeedProfile, s0: float, open_ended: bool = False) -> "FeedTimeline":
+    def then(self, t0: float, profile: FeedProfile, s0: float, open_ended: bool = False,
+             offset: float = 0.0) -> "FeedTimeline":
         kept = [e for e in self.entries if e.t0 < t0]
-        return FeedTimeline(kept + [_Entry(float(t0), profile, float(s0))], self.length, open_ended)
+        return FeedTimeline(kept + [_Entry(float(t0), profile, float(s0), float(offset))], self.length, open_ended)
 
     def _split(self, t: np.ndarray):
         starts = np.array([e.t0 for e in self.entries])
@@ -68,7 +72,7 @@ class FeedTimeline:
         for i, e in enumerate(self.entries):
             mask = which == i
             if mask.any():
-                values = e.profile.evaluate(flat[mask] - e.t0, order)
+                values = e.profile.evaluate(flat[mask] - e.t0 + e.offset, order)
                 values[0] += e.s0
                 out[:, mask] = values
         out[0] = np.minimum(out[0], self.length)
@@ -95,18 +99,10 @@ class HoldPlan:
 
 def plan_hold(timeline: FeedTimeline, t_h: float, A: float, J: float, shape: str = "limited-jerk") -> HoldPlan:
     """Stop with |a| <= A, |j| <= J from the first zero-acceleration instant at or after t_h [s]."""
-    entry = timeline.entry_at(t_h)
-    tau = t_h - entry.t0
-    profile = entry.profile
-    if tau >= profile.duration:
+    found = zero_acceleration(timeline, t_h)
+    if found is None:
         return HoldPlan(None, "the tool is already at rest")
-    tau_c = tau
-    for seg in profile.segments:
-        if seg.t0 <= tau < seg.t1 and seg.kind != "cruise":
-            tau_c = seg.t1                       # a transition ends at a = 0
-            break
-    s_c, f_c = (float(v) for v in profile.evaluate(np.array([tau_c]), 1)[:, 0])
-    s_c += entry.s0
+    t_c, s_c, f_c = found
     if f_c <= 1e-9:
         return HoldPlan(None, "the tool is already stopping at the end of the path")
     stop = Transition(f_c, 0.0, A, J, shape, s0=s_c)
@@ -115,13 +111,32 @@ def plan_hold(timeline: FeedTimeline, t_h: float, A: float, J: float, shape: str
         return HoldPlan(None, f"the path ends within the stopping distance ({stop.length:.3f} mm from "
                               f"s = {s_c:.3f} mm); the run stops at its end")
     # local displacement from 0; past its end the stop profile rests at its length (s_stop - s_c)
-    decel = profile_from_pieces(_shift(stop.pieces(), -s_c), stop.length, shape)
-    t_c = entry.t0 + tau_c
+    decel = profile_from_pieces(shift_pieces(stop.pieces(), -s_c), stop.length, shape)
     held = timeline.then(t_c, decel, s_c, open_ended=True)
     return HoldPlan(held, "", t_c, t_c + decel.duration, s_stop)
 
 
-def _shift(pieces, ds: float):
+def zero_acceleration(timeline: FeedTimeline, t: float) -> tuple[float, float, float] | None:
+    """(t_c, s_c, f_c): the first instant at or after t [s] at which the tangential acceleration
+    is zero (t itself in a cruise, else the end of the running transition: Eq. 4.79-4.83
+    transitions start and end at a = 0), its displacement [mm] and feed [mm/s]; None once the
+    timeline's last profile has ended."""
+    entry = timeline.entry_at(t)
+    tau = t - entry.t0 + entry.offset
+    profile = entry.profile
+    if tau >= profile.duration:
+        return None
+    tau_c = tau if profile.segments else profile.duration      # no segment table: one transition
+    for seg in profile.segments:
+        if seg.t0 <= tau < seg.t1 and seg.kind != "cruise":
+            tau_c = seg.t1
+            break
+    s_c, f_c = (float(v) for v in profile.evaluate(np.array([tau_c]), 1)[:, 0])
+    return entry.t0 + tau_c - entry.offset, s_c + entry.s0, f_c
+
+
+def shift_pieces(pieces, ds: float):
+    """Polynomial pieces (duration, coefficients) with ds added to their displacement."""
     out = []
     for duration, c in pieces:
         c = np.array(c, dtype=float)
