@@ -142,15 +142,14 @@ def prepare_part_program(document: ProgramDocument, config: RunConfig, feed: Fee
 
 def program_position(run: PartProgramRun, s: float) -> dict:
     """Where global displacement ``s`` [mm] is in the program, for ``run_state``: segment index,
-    its kind, first and last source line, and the share of the program's length done [%]."""
+    its kind, and first and last source line."""
     interpolator = run.interpolator()
     s = float(min(max(s, 0.0), run.profile.length))
     i = int(interpolator.segment_at(interpolator.snap(np.array([s])))[0])
     segment = run.program.segments[i]
     lines = segment.source_lines
     return {"segment": i, "kind": segment.kind, "line": lines[0] if lines else 0,
-            "lines": [lines[0], lines[-1]] if lines else [],
-            "percent": 100.0 * s / run.profile.length if run.profile.length > 0 else 100.0}
+            "lines": [lines[0], lines[-1]] if lines else []}
 
 
 def program_constraint_curve(run: PartProgramRun, machine: Machine, limits: FeedLimits, *, branch: str = "auto"):

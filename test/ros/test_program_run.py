@@ -65,10 +65,12 @@ def test_run_state_follows_the_segments_and_their_source_lines(graph):
     for state in mine:
         segment = run.program.segments[state["segment"]]
         assert state["line"] == segment.source_lines[0] and state["kind"] == segment.kind
-        assert state["program"] == "running" and 0.0 <= state["percent"] <= 100.0
-    assert np.all(np.diff([s["percent"] for s in mine]) > 0)
+        assert state["program_state"] == "running" and 0 <= state["percent_done"] <= 100
+    # percent_done counts the references sent (ahead of /clock), in whole percent
+    assert np.all(np.diff([s["percent_done"] for s in mine]) >= 0) and mine[-1]["percent_done"] > mine[0]["percent_done"]
     done = [s for s in states if s.get("node") == "interpolator" and s.get("state") == "done"]
-    assert done[-1]["program"] == "done" and done[-1]["percent"] == 100.0
+    assert done[-1]["program_state"] == "done" and done[-1]["percent_done"] == 100
+    assert done[-1]["segments"] == len(run.program) and done[-1]["feed_override"] == 100.0
     # every segment the graph entered is one the offline run has samples in
     assert set(visited) <= set(np.unique(offline.segment).tolist())
 

@@ -95,7 +95,7 @@ def handler(args) -> int:
 
 def write_run_report(outcome, args) -> None:
     """The bag report of a run that recorded something (also after an emergency stop)."""
-    if not (args.report and outcome.bag and outcome.status in ("done", "estop")):
+    if not (args.report and outcome.bag and outcome.status in ("done", "aborted", "estop")):
         return
     from nurbs_cnc.analysis.report import ReportOptions, bag_report
 
@@ -116,13 +116,14 @@ def report(outcome, as_json: bool) -> int:
 
 
 #: ``nurbs-cnc run`` exit codes (README, "Running the machine").
-EXIT_DONE, EXIT_ESTOP, EXIT_FAILED, EXIT_BAG_INCOMPLETE = 0, 1, 2, 3
+EXIT_DONE, EXIT_ESTOP, EXIT_FAILED, EXIT_BAG_INCOMPLETE, EXIT_ABORTED = 0, 1, 2, 3, 4
 
 
 def exit_code(outcome) -> int:
     """0 done, 1 emergency stop, 2 the graph could not run it, 3 done but the bag is incomplete
-    (its recorder died: ``nurbs-cnc bag recover`` reads the complete chunks)."""
-    code = {"done": EXIT_DONE, "estop": EXIT_ESTOP}.get(outcome.status, EXIT_FAILED)
-    if code == EXIT_DONE and outcome.bag and not outcome.bag_complete:
+    (its recorder died: ``nurbs-cnc bag recover`` reads the complete chunks), 4 the operator
+    aborted the program (a controlled stop on the path; the bag is complete)."""
+    code = {"done": EXIT_DONE, "estop": EXIT_ESTOP, "aborted": EXIT_ABORTED}.get(outcome.status, EXIT_FAILED)
+    if code in (EXIT_DONE, EXIT_ABORTED) and outcome.bag and not outcome.bag_complete:
         return EXIT_BAG_INCOMPLETE
     return code

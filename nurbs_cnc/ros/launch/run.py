@@ -85,7 +85,7 @@ class RunRequest:
 
 @dataclass
 class RunOutcome:
-    status: str                           # done | estop | failed
+    status: str                           # done | aborted | estop | failed
     reason: str = ""
     fit_report: dict = field(default_factory=dict)
     plant: dict = field(default_factory=dict)
@@ -287,7 +287,13 @@ def _cycle(client: _Client, group: ProcessGroup, request: RunRequest, outcome: R
         client.spin(0.05)
     cpu_end = _cpu_seconds(group)
     outcome.cpu = {name: cpu_end[name] - cpu_start[name] for name in cpu_end if name in cpu_start}
-    return plant_state()
+    final = plant_state()
+    program = client.states.get("interpolator", {})
+    if final.get("state") == "done" and program.get("run") == run_id and program.get("program_state") == "aborted":
+        # a controlled stop on the path: the run is complete, the program is not
+        final = {**final, "state": "aborted", "reason": f"the operator aborted the program at "
+                                                        f"{program.get('percent_done', '?')} % of the path"}
+    return final
 
 
 def _bag_problem(recorder, died: bool, bag: Path) -> str:

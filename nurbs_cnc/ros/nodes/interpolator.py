@@ -17,12 +17,22 @@ N. See nurbs_cnc.pipeline.feed_hold.
 A part program (a program document on ``toolpath`` with its version-2 feed profile) runs all its
 segments in this one cycle start (nurbs_cnc.pipeline.ProgramReferenceStage), and ``run_state``
 says where the tool is whenever it enters another segment: ``segment`` (index), ``line`` (its
-first source line) and ``lines`` (first, last), ``kind``, ``percent`` (of the program's length)
-and ``program`` (running / held / done).
+first source line) and ``lines`` (first, last), ``kind``; its done state adds ``segments``.
+
+The operator's interface (nurbs_cnc.pipeline.feed_override), for a toolpath and a part program
+alike (a program's re-plans run under its joined constraint curve, its exact stops kept):
+parameter ``feed_override`` [%], 0-200, live: the rest of the path is re-planned with V_max
+scaled by it, from the first zero-acceleration instant not yet sent, without a stop (a path that
+asks for less right there delays it by 0.1 s of simulated time per try); 0 holds the feed, and a
+value > 0 then resumes. ``~/abort`` (Trigger): a controlled stop along the path with the jerk
+limit (the hold's stop), then the end of the run (the plant finishes it: run state done, bag
+complete); not an emergency stop. ``run_state`` carries, on every run, ``program_state`` (idle,
+ready, running, held, aborted, done), ``percent_done`` (of the path's or program's length, at the
+first sample not yet sent; re-published at each whole percent) and ``feed_override`` [%].
 
 Parameters: machine (for Ts) and branch (for the re-plan's constraint curve), both start-up
 only; settle_time [s] (a new value re-prepares the program for the next run), lookahead
-(samples ahead of /clock).
+(samples ahead of /clock), feed_override [%] (live, above).
 """
 from __future__ import annotations
 
@@ -40,7 +50,7 @@ from nurbs_cnc.core.feed import FeedLimits
 from nurbs_cnc.core.machine import Machine, load_machine
 from nurbs_cnc.ros import convert, qos
 from nurbs_cnc.ros.bag_bridge import check_layout
-from nurbs_cnc.ros.diagnostics import ERROR, OK, Diagnostics, Updater
+from nurbs_cnc.ros.diagnostics import ERROR, OK, WARN, Diagnostics, Updater
 from nurbs_cnc.ros.nodes import common
 from nurbs_cnc.ros.nodes.parameters import parameters_of
 from nurbs_cnc.ros.params import declare
@@ -50,6 +60,7 @@ from nurbs_cnc.ros.params import declare
 # without them (nurbs_cnc.core._lazy).
 
 OPEN_STEPS = 2**31 - 1          # the sample count of a held (open-ended) run
+RETRY_SAMPLES = 100             # an override the path does not allow yet is tried again this much later
 
 PARAMS = parameters_of("interpolator")
 NAME = "interpolator"
@@ -72,16 +83,24 @@ class InterpolatorNode(Node):
         self.create_subscription(String, common.RUN_STATE, self._on_run_state, common.RUN_STATE_SUBSCRIPTION)
         self.create_service(Trigger, "~/cycle_start", self._on_cycle_start)
         self.create_service(SetBool, "~/feed_hold", self._on_feed_hold)
+        self.create_service(Trigger, "~/abort", self._on_abort)
         self.toolpath = self.toolpath_digest = self.feed = None
         self.stage = None
         self.part = None                # PartProgramRun of a part program
-        self.segment = None             # the segment /clock is in (part programs)
+        self.where: dict = {}           # the segment /clock is in, as run_state says it (part programs)
         self.run = 0
         self.next_block = 0
         self.clock_k = 0
         self.running = False
         self.hold = None                # None | HoldPlan of the current hold
-        self.curve = None               # constraint curve for re-plans (computed in a thread)
+        self.curves: dict = {}          # override -> constraint curve for re-plans (computed in a thread)
+        self.override = self.params["feed_override"] / 100.0   # in force
+        self.pending = None             # an override not applied yet
+        self.retry_k = 0
+        self.aborted = False
+        self.finished = False
+        self.held_by_override = False
+        self.percent = 0
         self._layout = check_layout(cdr.PoseStampedLayout("workpiece"))
         self.plant_state: dict = {}
         self._state("idle")
@@ -90,7 +109,11 @@ class InterpolatorNode(Node):
         self.updater.add("reference", common.hardware_id(self.params["machine"], NAME), self._status)
 
     def _on_parameters(self, changed) -> None:
-        """A new settle_time applies to the prepared program at once (and so to the next run)."""
+        """A new settle_time applies to the prepared program at once (and so to the next run); a
+        new feed_override to the rest of the running program."""
+        for parameter in changed:
+            if parameter.name == "feed_override":
+                self._request_override(float(parameter.value) / 100.0)
         if any(p.name == "settle_time" for p in changed):
             try:
                 self._prepare()
@@ -109,7 +132,16 @@ class InterpolatorNode(Node):
 
     # -- documents ------------------------------------------------------------------------------
     def _state(self, state: str, **fields) -> None:
-        self.state_pub.publish(String(data=common.state_message(NAME, state, run=self.run, **fields)))
+        self.state_pub.publish(String(data=common.state_message(
+            NAME, state, run=self.run, program_state=self._program_state(state), percent_done=self.percent,
+            feed_override=100.0 * self.override, **fields)))
+
+    def _program_state(self, state: str) -> str:
+        if self.aborted:
+            return "aborted"
+        if self.running:
+            return "held" if self.hold is not None else "running"
+        return "done" if self.finished else state
 
     def _on_run_state(self, msg: String) -> None:
         state = common.parse_state(msg.data)
@@ -157,7 +189,7 @@ class InterpolatorNode(Node):
             self.stage = ReferenceStage(self.toolpath, fcp, self.feed.profile, self.machine.sample_time,
                                         settle_time=settle)
         self.settle_samples = self.stage.n_samples - self.stage.n_motion
-        self.curve = None
+        self.curves = {}
         self._state("ready", steps=self.stage.n_samples, toolpath=self.toolpath_digest,
                     duration_s=self.feed.profile.duration)
 
@@ -177,7 +209,12 @@ class InterpolatorNode(Node):
             from nurbs_cnc.pipeline.feed_hold import FeedTimeline
 
             self.run += 1
-            self.next_block, self.clock_k, self.running, self.hold, self.segment = 0, 0, True, None, None
+            self.next_block, self.clock_k, self.running, self.hold, self.where = 0, 0, True, None, {}
+            self.aborted = self.finished = self.held_by_override = False
+            self.percent, self.retry_k = 0, 0
+            self.pending = None if self.override == 1.0 else self.override   # applied once the tool moves
+            if self.pending is not None:
+                self._start_curve(self.pending)
             self.timeline = FeedTimeline.of(self.feed.profile)
             self.stage.replan(self.feed.profile, self.stage.n_motion + self.settle_samples)  # a held run's reset
             self._state("running", steps=self.stage.n_samples, toolpath=self.toolpath_digest)
@@ -203,38 +240,49 @@ class InterpolatorNode(Node):
             return False, "no run is producing references (the last ones of a run are sent already)"
         if self.hold is not None:
             return False, "the feed is already held"
-        schedule = self.feed.schedule or {}
-        limits = self.feed.limits or {}
-        A = schedule.get("min_transition_A") or limits.get("A_max")
-        J = schedule.get("min_transition_J") or limits.get("J_max")
-        plan = plan_hold(self.timeline, self._next_time(), float(A), float(J), self.feed.profile.shape)
+        if self.aborted:
+            return False, "the program is aborted: the tool is stopping"
+        plan = plan_hold(self.timeline, self._next_time(), *self._gentle_bounds(), self.feed.profile.shape)
         if plan.timeline is None:
             return False, plan.reason
         self.hold, self.timeline = plan, plan.timeline
         self.stage.replan(plan.timeline, OPEN_STEPS)
-        self._start_curve()
+        self._start_curve(self.override)
         self._state("running", steps=OPEN_STEPS, toolpath=self.toolpath_digest, hold="holding",
-                    s_stop=plan.s_stop, t_stop=plan.t_stop, **self._program_state("held"))
+                    s_stop=plan.s_stop, t_stop=plan.t_stop)
         self.diagnostics.publish(OK, "feed_hold", f"feed hold: stopping from t = {plan.t_start:.3f} s, at rest "
                                  f"from t = {plan.t_stop:.3f} s at s = {plan.s_stop:.3f} mm")
         return True, f"stopping at s = {plan.s_stop:.6g} mm, at rest from t = {plan.t_stop:.6g} s"
 
-    def _start_curve(self) -> None:
+    def _gentle_bounds(self) -> tuple[float, float]:
+        """(A, J) of the gentlest transitions the schedule used: the drives follow them anywhere on
+        the path (a hold's stop, an abort, an override's slow-down) [mm/s^2, mm/s^3]."""
+        schedule = self.feed.schedule or {}
+        limits = self.feed.limits or {}
+        return (float(schedule.get("min_transition_A") or limits.get("A_max")),
+                float(schedule.get("min_transition_J") or limits.get("J_max")))
+
+    def _start_curve(self, override: float) -> None:
+        """The constraint curve of the run's limits with V_max scaled by ``override`` (a part
+        program's joined over its segments), computed in a thread (a re-plan needs it; a
+        program's takes a while)."""
+        from nurbs_cnc.pipeline.feed_override import scaled_limits
         from nurbs_cnc.pipeline.part_run import program_constraint_curve
         from nurbs_cnc.pipeline.program import feed_constraint_curve
 
-        if self.curve is not None:
+        if override in self.curves or override == 0.0:
             return
-        limits = dict(self.feed.limits or {})
+        self.curves[override] = None
+        limits = scaled_limits(self.feed.limits or {}, override)
         limits["scales"] = tuple(limits.get("scales", (1.0,)))
+        toolpath, part, branch = self.toolpath, self.part, self.get_parameter("branch").value
 
         def compute():
-            if self.part is not None:
-                self.curve = program_constraint_curve(self.part, self.machine, FeedLimits(**limits),
-                                                      branch=self.get_parameter("branch").value)
+            if part is not None:
+                self.curves[override] = program_constraint_curve(part, self.machine, FeedLimits(**limits),
+                                                                 branch=branch)
                 return
-            self.curve = feed_constraint_curve(self.toolpath, self.machine, FeedLimits(**limits),
-                                               branch=self.get_parameter("branch").value)
+            self.curves[override] = feed_constraint_curve(toolpath, self.machine, FeedLimits(**limits), branch=branch)
 
         threading.Thread(target=compute, name="constraint-curve", daemon=True).start()
 
@@ -243,43 +291,127 @@ class InterpolatorNode(Node):
 
         if self.hold is None:
             return False, "the feed is not held"
-        if self.curve is None:
+        curve = self.curves.get(self.override)
+        if curve is None:
+            self._start_curve(self.override)
             return False, "the re-plan is still being prepared; try again in a moment"
-        plan = plan_resume(self.timeline, self._next_time(), self.curve, self.hold.s_stop, self.feed.profile.shape)
+        plan = plan_resume(self.timeline, self._next_time(), curve, self.hold.s_stop, self.feed.profile.shape)
         if plan.timeline is None:
             return False, plan.reason
         self.hold, self.timeline = None, plan.timeline
         n = sample_count(plan.timeline, self.machine.sample_time, self.settle_samples)
         self.stage.replan(plan.timeline, n)
-        self._state("running", steps=n, toolpath=self.toolpath_digest, hold="resumed",
-                    **self._program_state("running"))
+        self._state("running", steps=n, toolpath=self.toolpath_digest, hold="resumed")
         self.diagnostics.publish(OK, "feed_hold", f"resumed at t = {plan.t_start:.3f} s: {n} samples in all")
         return True, f"resumed: the run now has {n} samples"
+
+    # -- the operator's interface ----------------------------------------------------------------
+    def _on_abort(self, request, response):
+        from nurbs_cnc.pipeline.feed_hold import sample_count
+        from nurbs_cnc.pipeline.feed_override import plan_abort
+
+        if not self.running:
+            response.success, response.message = False, "no run is producing references: nothing to abort"
+            return response
+        if self.aborted:
+            response.success, response.message = True, "already aborted: the tool is stopping"
+            return response
+        plan = plan_abort(self.timeline, self._next_time(), *self._gentle_bounds(), self.feed.profile.shape)
+        if plan.timeline is None:
+            response.success, response.message = False, f"not aborted: {plan.reason}"
+            return response
+        sent = self.next_block * self.stage.block_size
+        n = max(sample_count(plan.timeline, self.machine.sample_time, self.settle_samples), sent + self.settle_samples)
+        self.hold, self.timeline, self.aborted, self.pending = None, plan.timeline, True, None
+        self.stage.replan(plan.timeline, n)
+        self._state("running", steps=n, toolpath=self.toolpath_digest, s_stop=plan.s_stop, t_stop=plan.t_stop)
+        message = (f"program aborted: stopping along the path from t = {plan.t_start:.3f} s, at rest at "
+                   f"s = {plan.s_stop:.3f} mm from t = {plan.t_stop:.3f} s; the run ends after {n} samples")
+        self.diagnostics.publish(OK, "abort", message)
+        response.success, response.message = True, message
+        return response
+
+    def _request_override(self, override: float) -> None:
+        if not self.running:
+            self.override = override                       # the next cycle start applies it
+            return
+        if override == 0.0:
+            ok, message = self._hold()
+            self.held_by_override = self.held_by_override or ok
+            self.diagnostics.publish(OK if ok else WARN, "feed_override", f"feed override 0 %: {message}")
+            return
+        self.pending, self.retry_k = override, 0
+        self._start_curve(override)
+        self._start_curve(self.override)
+        self._apply_override()
+
+    def _apply_override(self) -> None:
+        """Re-plan the rest under the pending override once its curves are there (see the
+        module docstring); a held run takes it when it resumes."""
+        from nurbs_cnc.pipeline.feed_hold import sample_count
+        from nurbs_cnc.pipeline.feed_override import plan_override
+
+        target = self.pending
+        if self.hold is not None:
+            self.override = target                         # the resume re-plans under it
+            if not self.held_by_override:
+                self.pending = None                        # the operator's feed hold: its resume
+                return
+            ok, _ = self._resume()                         # refused while stopping or preparing: next /clock
+            if ok:
+                self.pending, self.held_by_override = None, False
+            return
+        new, current = self.curves.get(target), self.curves.get(self.override)
+        if new is None or current is None or self.clock_k < self.retry_k or self.aborted:
+            self.pending = None if self.aborted else self.pending
+            return
+        t_from = self._next_time()
+        plan = plan_override(self.timeline, t_from, new, current, *self._gentle_bounds(), self.feed.profile.shape)
+        if plan.timeline is None:
+            if "a moment later" in plan.reason:
+                self.retry_k = self.clock_k + RETRY_SAMPLES
+            else:
+                self.pending = None
+                self.diagnostics.publish(WARN, "feed_override", f"feed override {100 * target:g} % not applied: "
+                                         f"{plan.reason}")
+            return
+        self.timeline, self.override, self.pending = plan.timeline, target, None
+        n = sample_count(plan.timeline, self.machine.sample_time, self.settle_samples)
+        self.stage.replan(plan.timeline, n)
+        self._state("running", steps=n, toolpath=self.toolpath_digest)
+        self.diagnostics.publish(OK, "feed_override", f"feed override {100 * target:g} %: the rest re-planned from "
+                                 f"t = {plan.t_start:.3f} s (s = {plan.s_join:.3f} mm): {n} samples in all",
+                                 override=target, t_from=t_from, steps=n)
 
     def _on_clock(self, msg: Clock) -> None:
         if self.running:
             # floor, not step_index: a /clock from elsewhere (a bag player) need not sit on the grid
             self.clock_k = convert.stamp_ns(msg.clock) // self.ts_ns
+            if self.pending is not None:
+                self._apply_override()
             self._produce()
             if self.running and self.part is not None:
-                self._progress()
+                self._segment_progress()
 
-    def _program_state(self, program: str) -> dict:
-        """The part-program fields of run_state ({} for a single toolpath)."""
-        return {} if self.part is None else {"program": program}
-
-    def _progress(self) -> None:
+    def _segment_progress(self) -> None:
         """run_state with the segment and source line /clock is in, when it changes."""
         from nurbs_cnc.pipeline.part_run import program_position
 
         where = program_position(self.part, self.timeline.s(self.clock_k * self.machine.sample_time))
-        if where["segment"] == self.segment:
+        if where["segment"] == self.where.get("segment"):
             return
-        self.segment = where["segment"]
-        held = self.hold is not None
+        self.where = where
         self._state("running", steps=self.stage.n_samples, toolpath=self.toolpath_digest,
-                    **self._program_state("held" if held else "running"), **({"hold": "holding"} if held else {}),
-                    **where)
+                    **({"hold": "holding"} if self.hold is not None else {}), **where)
+
+    def _percent_progress(self) -> None:
+        """percent_done on run_state, re-published at each whole percent of the path (with the
+        segment a part program is in)."""
+        s = float(self.timeline.s(min(self._next_time(), self.timeline.duration)))
+        percent = int(100.0 * s / self.timeline.length) if self.timeline.length > 0 else 100
+        if percent != self.percent:
+            self.percent = percent
+            self._state("running", steps=self.stage.n_samples, toolpath=self.toolpath_digest, **self.where)
 
     def _produce(self) -> None:
         stage, lookahead = self.stage, self.get_parameter("lookahead").value
@@ -290,12 +422,12 @@ class InterpolatorNode(Node):
                 sec, nsec = cdr.step_stamp(block.k0 + i, ts_ns)
                 pub.publish(encode(sec, nsec, p + q))          # pre-serialized PoseStamped (bag/cdr.py)
             self.next_block += 1
+            self._percent_progress()
         if self.hold is not None or self.next_block < stage.n_blocks:
             return
         if self.next_block >= stage.n_blocks:
-            self.running = False
-            done = {} if self.part is None else {"program": "done", "percent": 100.0,
-                                                 "segments": len(self.part.program)}
+            self.running, self.finished = False, True
+            done = {} if self.part is None else {"segments": len(self.part.program)}
             self._state("done", steps=stage.n_samples, toolpath=self.toolpath_digest, **done)
             self.diagnostics.publish(OK, "reference", f"run {self.run}: all {stage.n_samples} references sent")
 

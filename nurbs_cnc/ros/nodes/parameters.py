@@ -18,6 +18,10 @@ EXECUTOR = Setting("executor", str, "auto", "executor of the node's process: aut
 PROGRAM = Setting("program", str, "", "CL file, toolpath JSON or example name that ~/fit_toolpath fits")
 PATH_SAMPLES = Setting("path_samples", int, 1000, "samples of the toolpath_path preview", low=2, high=100000)
 LOOKAHEAD = Setting("lookahead", int, 300, "samples the reference runs ahead of /clock", low=1, high=100000)
+FEED_OVERRIDE = Setting("feed_override", float, 100.0, "feed override: the rest of the running program is "
+                        "re-planned with V_max scaled by it, jerk-limited and without a stop (the drives' limits "
+                        "stay); 0 holds the feed, a value > 0 then resumes (nurbs_cnc.pipeline.feed_override)",
+                        unit="%", low=0.0, high=200.0)
 AXIS = Setting("axis", str, "x", "machine axis this servo drives", live=False)
 REALTIME = Setting("realtime", bool, False, "pace the steps to the wall clock", live=False)
 WATCHDOG_TIMEOUT = Setting("watchdog_timeout", float, 1.0, "time without a complete answer (or axis reference) "
@@ -41,7 +45,7 @@ NODE_PARAMETERS: dict[str, tuple[Setting, ...]] = {
                run_setting("machine"), EXECUTOR),
     "feed_scheduler": _run("machine", "branch", "v_max", "a_max", "j_max", "chord_error", "k_star", "profile",
                            "thesis_curve", "curve_step") + (EXECUTOR,),
-    "interpolator": _run("machine", "settle_time", "branch") + (LOOKAHEAD, EXECUTOR),
+    "interpolator": _run("machine", "settle_time", "branch") + (LOOKAHEAD, FEED_OVERRIDE, EXECUTOR),
     "inverse_kinematics": _run("machine", "branch", "check_strokes") + (EXECUTOR,),
     "servo_controller": (AXIS,) + _run("machine", "controller", "feedforward") + (EXECUTOR,),
     "drive_plant": _run("machine", "quantize") + (REALTIME, WATCHDOG_TIMEOUT, RESEND_PERIOD, REPORT_PERIOD,
