@@ -10,6 +10,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from nurbs_cnc.bag import units
 from nurbs_cnc.bag.metadata import FILE_NAME as METADATA_FILE
 from nurbs_cnc.bag.reader import BagReader
 
@@ -42,6 +43,7 @@ class BagInfo:
     compression: str
     damage: str | None = None
     discarded_bytes: int = 0
+    units: str = units.MM                  # the messages' convention (custom_data nurbs_cnc.units)
 
     @property
     def size_bytes(self) -> int:
@@ -81,7 +83,8 @@ def bag_info(path: Path | str) -> BagInfo:
             topics=tuple(topics), complete=reader.complete,
             has_metadata_file=(reader.bag_dir / METADATA_FILE).is_file(),
             chunk_count=chunk_count, compression=",".join(sorted(compressions)) or "none",
-            damage=damage, discarded_bytes=discarded)
+            damage=damage, discarded_bytes=discarded,
+            units=units.bag_units(metadata.custom_data, where=str(reader.bag_dir)))
 
 
 def format_info(info: BagInfo) -> str:
@@ -98,6 +101,7 @@ def format_info(info: BagInfo) -> str:
     row("Bag size", _size(info.size_bytes))
     row("Storage id", info.storage_identifier)
     row("ROS Distro", info.ros_distro or "unknown")
+    row("Units", "SI (m, rad, s)" if info.units == units.SI else "mm, rad (recorded before the messages went SI)")
     row("Duration", f"{info.duration_ns / 1e9:.9f}s")
     row("Start", _stamp(info.start_ns))
     row("End", _stamp(info.end_ns))

@@ -27,6 +27,7 @@ from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import SetBool, Trigger
 
+from nurbs_cnc.bag import units
 from nurbs_cnc.bag.qos import adapt_offer_to_recorded
 from nurbs_cnc.bag.reader import BagReader
 from nurbs_cnc.core.errors import InputError
@@ -102,6 +103,10 @@ class BagPlayer:
         self.node = node
         self.options = options
         self.reader = BagReader(options.bag)
+        if units.bag_units(self.reader.metadata.custom_data, str(self.reader.bag_dir)) == units.MM:
+            node.get_logger().warning(f"{self.reader.bag_dir} was recorded before the messages went SI: its "
+                                      "positions are mm and play as they were recorded (a viewer that expects "
+                                      "REP 103 metres shows them 1000 times too large)")
         topics = list(self.reader.topics) if options.topics is None else [
             t if t.startswith("/") else "/" + t for t in options.topics]
         unknown = [t for t in topics if t not in self.reader.topics]

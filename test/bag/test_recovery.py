@@ -197,3 +197,31 @@ def test_in_place_recovery_keeps_the_damaged_file(tmp_path):
         (bag / "killed_0.mcap").unlink()
         os.rename(bag / "again.mcap", bag / "killed_0.mcap")
         recover(bag)
+
+
+def test_a_truncated_bag_keeps_its_unit_convention(tmp_path, cdr):
+    """The custom_data (nurbs_cnc.units: SI) is in an MCAP record written when the file opens: a
+    bag cut before its end (a killed recorder) still says its units, and so does its recovery."""
+    from nurbs_cnc.bag import units
+
+    bag = tmp_path / "si"
+    with BagWriter(bag, WriterOptions(chunk_size=2048, custom_data=units.custom_data())) as writer:
+        writer.add_topic(TopicInfo("/j", "sensor_msgs/msg/JointState"))
+        for k in range(600):
+            writer.write("/j", cdr.joint_state(k), T0 + k * 1_000_000)
+    data = (bag / "si_0.mcap").read_bytes()
+    cut = tmp_path / "cut"
+    cut.mkdir()
+    (cut / "cut_0.mcap").write_bytes(data[:len(data) // 2])       # no summary, no metadata.yaml
+    with BagReader(cut) as reader:
+        assert not reader.complete
+        assert units.bag_units(reader.metadata.custom_data) == units.SI
+    assert bag_info(cut).units == units.SI and bag_info(bag).units == units.SI
+    recover(cut, output=tmp_path / "fixed")
+    assert units.bag_units(BagReader(tmp_path / "fixed").metadata.custom_data) == units.SI
+    # a bag written without the key (before the messages went SI) is mm
+    old = tmp_path / "old"
+    with BagWriter(old) as writer:
+        writer.add_topic(TopicInfo("/j", "sensor_msgs/msg/JointState"))
+        writer.write("/j", cdr.joint_state(0), T0)
+    assert bag_info(old).units == units.MM
