@@ -138,14 +138,17 @@ def test_tool_state_blocks_equal_one_forward_call(spiral_program):
 
 
 def test_lockstep_equals_the_control_cores_batch_loop(spiral_program):
-    """The offline chain's servo/plant stages give the same bits as closed_loop.simulate."""
+    """The offline chain's servo/plant stages follow closed_loop.simulate: the servos read the
+    encoders through joint_states' metres (nurbs_cnc.bag.units), so the two differ in last bits
+    only (measured here: 1e-14 mm, efforts 5e-13 V, positions 9e-13 mm)."""
     result = run_offline(spiral_program, SPIRAL_CONFIG)
     axes = build_axes(spiral_program.machine)
     batch = simulate({n: a.plant for n, a in axes.items()}, {n: a.controller for n, a in axes.items()},
                      result.axis_reference, result.axis_reference_velocity, result.axis_reference_acceleration)
-    assert np.array_equal(batch.positions, result.actual)
-    assert np.array_equal(batch.measured, result.measured)
-    assert np.array_equal(batch.efforts, result.effort)
+    np.testing.assert_allclose(result.actual, batch.positions, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(result.measured, batch.measured, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(result.effort, batch.efforts, rtol=0, atol=1e-10)
+
 
 
 def test_offline_run_is_bit_identical_twice(fan_program):

@@ -63,7 +63,8 @@ if not inband:
     node.destroy_node()
     rclpy.shutdown()
     sys.exit(0)
-# in-band CL data: a half circle as nav_msgs/Path (orientation z-axis = tool axis = +z)
+# in-band CL data: a half circle of 30 mm radius as nav_msgs/Path, in metres (REP 103; orientation
+# z-axis = tool axis = +z)
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=0.0)
@@ -73,7 +74,7 @@ for i in range(40):
     pose = PoseStamped()
     t = 3.141592653589793 * i / 39
     import math
-    pose.pose.position.x, pose.pose.position.y = 50 + 30 * math.cos(t), 50 + 30 * math.sin(t)
+    pose.pose.position.x, pose.pose.position.y = 0.05 + 0.03 * math.cos(t), 0.05 + 0.03 * math.sin(t)
     pose.pose.orientation.w = 1.0
     path.poses.append(pose)
 before = latest.get("text")

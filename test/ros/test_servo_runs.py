@@ -7,9 +7,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from nurbs_cnc.bag import units
+
 pytestmark = pytest.mark.ros
 
 AXES = ("x", "y", "z", "a", "c")
+SCALES = units.axis_scales(("mm", "mm", "mm", "rad", "rad"))   # the messages are SI: m and rad
 TS_NS = 1_000_000
 
 
@@ -60,7 +63,7 @@ def _blocks(q, v, a):
     out, k0 = [], 0
     for k1 in list(range(99, q.shape[0], 100)) + [q.shape[0]]:
         layout = JointTrajectoryLayout(AXES, k1 - k0, TS_NS)
-        out.append(layout.encode(0, k0 * TS_NS, q[k0:k1], v[k0:k1], a[k0:k1]))
+        out.append(layout.encode(0, k0 * TS_NS, *(units.to_si(x[k0:k1], SCALES) for x in (q, v, a))))
         k0 = k1
     return out
 
@@ -78,11 +81,12 @@ def _joint(k, measured):
 
     layout = JointStateLayout(AXES)
     sec, nsec = divmod(k * TS_NS, 1_000_000_000)
-    return layout.encode(sec, nsec, measured[k], np.zeros(len(AXES)), np.zeros(len(AXES)))
+    return layout.encode(sec, nsec, units.to_si(measured[k], SCALES), np.zeros(len(AXES)), np.zeros(len(AXES)))
 
 
 def _expected(node, q, v, a, measured, steps):
     stage = _fresh_stage(node)
+    q, v, a, measured = (units.through_si(x, SCALES) for x in (q, v, a, measured))     # what the node reads back in mm
     return [stage.answer(k, (q[k, 0], v[k, 0], a[k, 0]), (measured[k, 0], 0.0)) for k in range(steps)]
 
 
