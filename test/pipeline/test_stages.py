@@ -150,7 +150,6 @@ def test_lockstep_equals_the_control_cores_batch_loop(spiral_program):
     np.testing.assert_allclose(result.effort, batch.efforts, rtol=0, atol=1e-10)
 
 
-
 def test_offline_run_is_bit_identical_twice(fan_program):
     config = dataclasses.replace(FAN_CONFIG)
     a, b = run_offline(fan_program, config), run_offline(fan_program, config)
