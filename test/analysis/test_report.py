@@ -59,11 +59,23 @@ def test_an_si_bag_and_an_old_mm_bag_give_the_same_run(xy_run, xy_bag, tmp_path)
                                                                           rel=1e-9)
 
 
+def _close(a, b, rel=1e-12) -> bool:
+    """Equal structures, numbers to ``rel``: the bag's actual axes are the inverse kinematics of
+    tool_state, which crossed its message in metres (last-bit differences)."""
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(_close(a[k], b[k], rel) for k in a)
+    if isinstance(a, (list, tuple)):
+        return isinstance(b, (list, tuple)) and len(a) == len(b) and all(_close(x, y, rel) for x, y in zip(a, b))
+    if isinstance(a, float) and isinstance(b, float):
+        return a == pytest.approx(b, rel=rel, abs=1e-15)
+    return a == b
+
+
 def test_bag_metrics_agree_with_the_offline_pipeline(xy_run, xy_bag):
     from_bag = compute_metrics(extract_run(xy_bag))
     offline = xy_run.result.metrics
     for key in RUN_KEYS:
-        assert from_bag.base[key] == offline[key], key
+        assert _close(from_bag.base[key], offline[key]), (key, from_bag.base[key], offline[key])
     direct = compute_metrics(RunData.from_offline(xy_run.result, xy_run.program))
     assert json.dumps(from_bag.to_dict()["feed_fluctuation"]) == json.dumps(direct.to_dict()["feed_fluctuation"])
     assert from_bag.violations == direct.violations
