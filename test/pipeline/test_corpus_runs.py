@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from nurbs_cnc.bag import units
 from nurbs_cnc.core.fitting import FitOptions
 from nurbs_cnc.core.program import SegmentOptions
 from nurbs_cnc.core.geometry.polyline import polyline_distance
@@ -137,7 +138,8 @@ def test_the_reference_visits_every_vertex_and_stands_at_every_corner(name, runs
 def test_simulate_runs_the_program_in_one_cycle_start(name, runs):
     run, series = runs[name]
     result = run_offline(run, CONFIG)
-    np.testing.assert_array_equal(result.tool_reference, series["tip"])
+    # simulate's reference crosses tool_reference in metres, as the graph's does (bag.units)
+    np.testing.assert_array_equal(result.tool_reference, units.through_si(series["tip"]))
     np.testing.assert_array_equal(result.segment, series["segment"])
     table = result.metrics["program"]
     assert table["n_segments"] == len(run.program) and table["cycle_time_s"] == pytest.approx(run.profile.duration)

@@ -48,7 +48,7 @@ def graph(tmp_path_factory):
 def test_the_graph_runs_the_program_as_simulate_does(graph):
     _, bag, run, offline = graph
     assert isinstance(run.document, ProgramDocument) and len(run.program) > 5
-    recorded = recorded_arrays(bag, 1_000_000, 5)
+    recorded = recorded_arrays(bag, 1_000_000, "five_axis_trt")
     _compare(recorded, offline)
     (toolpath,) = [json.loads(m.data) for m in bag["/cnc/toolpath"]]
     assert toolpath["version"] == 2 and len(toolpath["segments"]) == len(run.program)

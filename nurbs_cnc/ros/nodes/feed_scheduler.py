@@ -80,7 +80,7 @@ class FeedSchedulerNode(Node):
                 document = FeedDocument.from_result(result, feed_limits(self.machine, config), source=source)
             self.publisher.publish(String(data=document.to_json()))
             self.schedules += 1
-            self.last_schedule = {"duration_s": result.duration, "status": result.status.value}
+            self.last_schedule = {"duration_s": document.duration, "status": document.status}
             self.diagnostics.publish(OK, "schedule", f"feed profile of {toolpath.source.get('id')!r}: "
                                      f"{document.duration:.4f} s ({document.status})",
                                      duration_s=document.duration,
