@@ -187,3 +187,29 @@ def test_abort_mid_run_stops_on_the_path_and_ends_the_run(setup):
     states = [s for s in _states(bag) if s.get("node") == "interpolator" and s.get("run") == 1]
     assert states[-1]["state"] == "done" and states[-1]["program_state"] == "aborted"
     assert 0 < states[-1]["percent_done"] < 100
+
+
+def test_a_part_program_refuses_an_override_and_aborts(tmp_path):
+    """A part program's feeds are its F words: an override other than 0/100 % is refused with the
+    reason (not applied silently); its abort is the toolpath's."""
+    import shutil
+
+    from std_srvs.srv import Trigger
+
+    program = tmp_path / "inverse_time.ngc"
+    shutil.copy(Path(__file__).resolve().parents[1] / "data" / "programs" / program.name, program)
+    params = tmp_path / "program.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    machine: five_axis_trt\n    settle_time: 0.1\n")
+
+    def action(client):
+        refused = _set_override(150)(client)
+        return refused, client.call(Trigger, "/cnc/interpolator/abort", Trigger.Request(), 20.0)
+
+    outcome, answers, bag = _operate(tmp_path, "program", program, params, action)
+    (refused, aborted), = answers
+    assert not refused.successful and "part program" in refused.reason and "150" in refused.reason
+    assert aborted.success, aborted.message
+    assert outcome.status == "aborted" and outcome.bag_complete, outcome.summary()
+    states = [s for s in _states(bag) if s.get("node") == "interpolator" and s.get("run") == 1]
+    assert all(s["feed_override"] == 100.0 for s in states)
+    assert states[-1]["program_state"] == "aborted" and any("segment" in s for s in states)

@@ -19,16 +19,17 @@ segments in this one cycle start (nurbs_cnc.pipeline.ProgramReferenceStage), and
 says where the tool is whenever it enters another segment: ``segment`` (index), ``line`` (its
 first source line) and ``lines`` (first, last), ``kind``; its done state adds ``segments``.
 
-The operator's interface (nurbs_cnc.pipeline.feed_override), for a toolpath and a part program
-alike (a program's re-plans run under its joined constraint curve, its exact stops kept):
-parameter ``feed_override`` [%], 0-200, live: the rest of the path is re-planned with V_max
-scaled by it, from the first zero-acceleration instant not yet sent, without a stop (a path that
-asks for less right there delays it by 0.1 s of simulated time per try); 0 holds the feed, and a
-value > 0 then resumes. ``~/abort`` (Trigger): a controlled stop along the path with the jerk
-limit (the hold's stop), then the end of the run (the plant finishes it: run state done, bag
-complete); not an emergency stop. ``run_state`` carries, on every run, ``program_state`` (idle,
-ready, running, held, aborted, done), ``percent_done`` (of the path's or program's length, at the
-first sample not yet sent; re-published at each whole percent) and ``feed_override`` [%].
+The operator's interface (nurbs_cnc.pipeline.feed_override): parameter ``feed_override`` [%],
+0-200, live: the rest of the path is re-planned with V_max scaled by it, from the first
+zero-acceleration instant not yet sent, without a stop (a path that asks for less right there
+delays it by 0.1 s of simulated time per try); 0 holds the feed, and a value > 0 then resumes.
+A part program takes 0 and 100 only (its feeds are its F words, which a scaled V_max does not
+scale): another value is refused with the reason, and so is a cycle start under it.
+``~/abort`` (Trigger): a controlled stop along the path with the jerk limit (the hold's stop),
+then the end of the run (the plant finishes it: run state done, bag complete); not an emergency
+stop. ``run_state`` carries, on every run, ``program_state`` (idle, ready, running, held,
+aborted, done), ``percent_done`` (of the path's or program's length, at the first sample not yet
+sent; re-published at each whole percent) and ``feed_override`` [%].
 
 Parameters: machine (for Ts) and branch (for the re-plan's constraint curve), both start-up
 only; settle_time [s] (a new value re-prepares the program for the next run), lookahead
@@ -39,6 +40,7 @@ from __future__ import annotations
 import threading
 
 from geometry_msgs.msg import PoseStamped
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
@@ -61,6 +63,9 @@ from nurbs_cnc.ros.params import declare
 
 OPEN_STEPS = 2**31 - 1          # the sample count of a held (open-ended) run
 RETRY_SAMPLES = 100             # an override the path does not allow yet is tried again this much later
+
+PROGRAM_OVERRIDE = ("feed_override {:g} % refused: a part program runs at 100 % (its feeds are the program's F "
+                    "words); 0 % holds the feed, feed_hold and abort work as on a toolpath")
 
 PARAMS = parameters_of("interpolator")
 NAME = "interpolator"
@@ -104,9 +109,18 @@ class InterpolatorNode(Node):
         self._layout = check_layout(cdr.PoseStampedLayout("workpiece"))
         self.plant_state: dict = {}
         self._state("idle")
+        self.add_on_set_parameters_callback(self._check_override)
         self.add_post_set_parameters_callback(self._on_parameters)
         self.updater = Updater(self.diagnostics, self)
         self.updater.add("reference", common.hardware_id(self.params["machine"], NAME), self._status)
+
+    def _check_override(self, parameters) -> SetParametersResult:
+        """A part program's feeds are its F words, which a scaled V_max does not scale: it takes
+        0 % (hold) and 100 % only, refused with the reason otherwise (``ros2 param set`` says it)."""
+        for p in parameters:
+            if p.name == "feed_override" and self.part is not None and float(p.value) not in (0.0, 100.0):
+                return SetParametersResult(successful=False, reason=PROGRAM_OVERRIDE.format(float(p.value)))
+        return SetParametersResult(successful=True)
 
     def _on_parameters(self, changed) -> None:
         """A new settle_time applies to the prepared program at once (and so to the next run); a
@@ -203,6 +217,8 @@ class InterpolatorNode(Node):
             # a new run's references would overtake the ones the plant still executes
             response.success, response.message = False, (f"the drive plant is still {self.plant_state['state']} "
                                                          f"(run {self.plant_state.get('run')})")
+        elif self.part is not None and self.override not in (0.0, 1.0):
+            response.success, response.message = False, PROGRAM_OVERRIDE.format(100.0 * self.override)
         elif self.reference_pub.get_subscription_count() == 0:
             response.success, response.message = False, "nobody subscribes tool_reference (inverse_kinematics?)"
         else:
