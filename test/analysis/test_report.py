@@ -120,7 +120,9 @@ def test_report_files_and_summary_numbers(xy_run, xy_bag, tmp_path):
     assert "Real-time factor 2 " in text
     assert "| WARN | drive_plant: limits | jerk limit exceeded on x |" in text
     written = json.loads(result.metrics_path.read_text())
-    assert written["axis_tracking_error"] == base["axis_tracking_error"]
+    for axis, e in base["axis_tracking_error"].items():        # the bag's samples crossed SI messages
+        assert written["axis_tracking_error"][axis] == {k: v if isinstance(v, str) else pytest.approx(v, rel=1e-12)
+                                                        for k, v in e.items()}
     assert written["cycle_time"] == m.cycle.to_dict()
     assert len(written["limit_violations"]) == len(m.violations) and written["limit_tolerance_pct"] == 1.0
     n = len(m.violations)
