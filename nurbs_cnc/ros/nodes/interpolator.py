@@ -294,11 +294,16 @@ class InterpolatorNode(Node):
         toolpath, part, branch = self.toolpath, self.part, self.get_parameter("branch").value
 
         def compute():
-            if part is not None:
-                self.curves[override] = program_constraint_curve(part, self.machine, FeedLimits(**limits),
-                                                                 branch=branch)
-                return
-            self.curves[override] = feed_constraint_curve(toolpath, self.machine, FeedLimits(**limits), branch=branch)
+            try:
+                if part is not None:
+                    self.curves[override] = program_constraint_curve(part, self.machine, FeedLimits(**limits),
+                                                                     branch=branch)
+                    return
+                self.curves[override] = feed_constraint_curve(toolpath, self.machine, FeedLimits(**limits),
+                                                              branch=branch)
+            except Exception as error:  # noqa: BLE001 - a thread that dies silently would leave the override pending
+                self.diagnostics.publish(ERROR, "feed_override", f"constraint curve at {100 * override:g} % failed: "
+                                         f"{type(error).__name__}: {error}")
 
         threading.Thread(target=compute, name="constraint-curve", daemon=True).start()
 
