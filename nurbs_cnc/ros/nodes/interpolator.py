@@ -280,8 +280,8 @@ class InterpolatorNode(Node):
 
     def _start_curve(self, override: float) -> None:
         """The constraint curve of the run's limits with V_max scaled by ``override`` (a part
-        program's joined over its segments), computed in a thread (a re-plan needs it; a
-        program's takes a while)."""
+        program's joined over its segments), for the re-plans of hold, override and abort; a
+        program's is computed in a thread (it takes a while)."""
         from nurbs_cnc.pipeline.feed_override import scaled_limits
         from nurbs_cnc.pipeline.part_run import program_constraint_curve
         from nurbs_cnc.pipeline.program import feed_constraint_curve
@@ -305,6 +305,9 @@ class InterpolatorNode(Node):
                 self.diagnostics.publish(ERROR, "feed_override", f"constraint curve at {100 * override:g} % failed: "
                                          f"{type(error).__name__}: {error}")
 
+        if part is None:
+            compute()              # a toolpath's curve takes ~0.1 s, inside the look-ahead; a thread of the
+            return                 # same process can starve behind the real-time lockstep until the run ends
         threading.Thread(target=compute, name="constraint-curve", daemon=True).start()
 
     def _resume(self) -> tuple[bool, str]:
