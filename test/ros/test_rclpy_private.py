@@ -12,18 +12,6 @@ pytestmark = pytest.mark.ros
 
 
 @pytest.fixture
-def context():
-    from rclpy.context import Context
-
-    from nurbs_cnc.ros import environment
-
-    ctx = Context()
-    environment.init(args=[], context=ctx)
-    yield ctx
-    ctx.try_shutdown()
-
-
-@pytest.fixture
 def fallback(monkeypatch):
     """rclpy_private as it behaves on an rclpy it was not written for."""
     from nurbs_cnc.ros import rclpy_private

@@ -11,18 +11,6 @@ import pytest
 pytestmark = pytest.mark.ros
 
 
-@pytest.fixture
-def context():
-    from rclpy.context import Context
-
-    from nurbs_cnc.ros import environment
-
-    ctx = Context()
-    environment.init(args=[], context=ctx)
-    yield ctx
-    ctx.try_shutdown()
-
-
 def test_auto_is_the_events_executor_and_an_unknown_kind_is_named(context):
     from nurbs_cnc.ros.spin import make_executor, resolve
 
