@@ -10,7 +10,8 @@ import math
 
 import numpy as np
 import pytest
-from geomdl import NURBS
+
+from nurbs_reference import geomdl_points
 
 from nurbs_cnc.core.errors import InputError
 from nurbs_cnc.core.feed import FeedLimits, ScheduleStatus
@@ -28,16 +29,6 @@ from nurbs_cnc.io.programs.gcode import parse_gcode_program
 def linear(points, feed=20.0, first_line=1, **extra):
     P = np.asarray(points, float)
     return [Block("linear", P[k - 1], P[k], feed=feed, line=first_line + k - 1, **extra) for k in range(1, len(P))]
-
-
-def geomdl_points(curve, n: int = 4001) -> np.ndarray:
-    """geomdl's evaluation of a NurbsCurve (independent of our evaluator)."""
-    g = NURBS.Curve()
-    g.degree = curve.degree
-    g.ctrlpts = curve.control_points.tolist()
-    g.weights = curve.weights.tolist()
-    g.knotvector = curve.knots.tolist()
-    return np.array(g.evaluate_list(np.linspace(*curve.domain, n).tolist()))
 
 
 def distance_to_segment(p, a, b):
@@ -76,7 +67,7 @@ def test_line_corner_blend_meets_its_formula_and_the_tolerance(degrees):
     assert [s.kind for s in blended.segments] == ["line", "blend", "line"]
     assert_valid(blended)
     before, blend, after = blended.segments
-    P = geomdl_points(blend.spline.tool_tip)
+    P = geomdl_points(blend.spline.tool_tip, 4001)
     apex = np.linalg.norm(P - corner, axis=1).min()
     d = float(corner_trim(tol, theta))
     assert apex == pytest.approx(tol, rel=1e-6)                      # passes P from the corner
@@ -157,11 +148,11 @@ def test_arc_corners_stay_on_their_circles_and_are_curvature_continuous():
             assert np.linalg.norm(k0 - k1) <= 1e-9 * max(np.linalg.norm(k0), 1.0)
             t0, t1 = c0(u0, 1), c1(u1, 1)
             np.testing.assert_allclose(t0 / np.linalg.norm(t0), t1 / np.linalg.norm(t1), atol=1e-12)
-        P = geomdl_points(blend)
+        P = geomdl_points(blend, 4001)
         assert np.linalg.norm(P - corner, axis=1).min() <= tol * (1 + 1e-9)
         assert np.linalg.norm(P - corner, axis=1).min() >= 0.9 * tol       # not needlessly tight
     # the blends stray no further than tol from the programmed line and circles
-    P = np.vstack([geomdl_points(blended.segments[i].spline.tool_tip) for i in blends(blended)])
+    P = np.vstack([geomdl_points(blended.segments[i].spline.tool_tip, 4001) for i in blends(blended)])
     to_line = distance_to_segment(P, [0, 0, 0], [10, 0, 0])
     to_arcs = np.minimum(np.abs(np.linalg.norm(P - circles[2][0], axis=1) - circles[2][1]),
                          np.abs(np.linalg.norm(P - circles[4][0], axis=1) - circles[4][1]))

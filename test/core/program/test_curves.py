@@ -6,20 +6,11 @@ import math
 
 import numpy as np
 import pytest
-from geomdl import NURBS
 from scipy.interpolate import BSpline
 
+from nurbs_reference import geomdl_points
+
 from nurbs_cnc.core.program.curves import arc_spline, great_circle, helix_spline, line_spline, segment_table
-
-
-def geomdl_points(curve, n: int = 400) -> np.ndarray:
-    """Evaluate a NurbsCurve's data with geomdl (rational, weights applied by geomdl)."""
-    g = NURBS.Curve()
-    g.degree = curve.degree
-    g.ctrlpts = curve.control_points.tolist()
-    g.weights = curve.weights.tolist()
-    g.knotvector = curve.knots.tolist()
-    return np.array(g.evaluate_list(np.linspace(0.0, 1.0, n).tolist()))
 
 
 def frame(normal):

@@ -1,0 +1,7 @@
+"""The program tests' shared reference: nurbs_reference.py (geomdl's evaluation of our curves)."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
