@@ -155,18 +155,13 @@ def _rclpy_private_names() -> set[str]:
 
     names = set()
     for path in Path(rclpy.__file__).parent.rglob("*.py"):
-        for node in ast.walk(ast.parse(path.read_text(), str(path))):
-            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
-                names.add(node.name)
-            elif isinstance(node, ast.Attribute) and isinstance(node.ctx, ast.Store):
-                names.add(node.attr)
-            elif isinstance(node, ast.Name) and isinstance(node.ctx, ast.Store):
-                names.add(node.id)
+        names |= _own_names(ast.parse(path.read_text(), str(path)), arguments=False)
     return {n for n in names if n.startswith("_") and not n.endswith("__")}
 
 
-def _own_names(tree) -> set[str]:
-    """What a module defines itself: functions, classes, assigned names and attributes."""
+def _own_names(tree, arguments: bool = True) -> set[str]:
+    """What a module defines itself: functions, classes, assigned names and attributes (and, with
+    ``arguments``, its functions' parameter names)."""
     own = set()
     for node in ast.walk(tree):
         if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
@@ -175,7 +170,7 @@ def _own_names(tree) -> set[str]:
             own.add(node.attr)
         elif isinstance(node, ast.Name) and isinstance(node.ctx, ast.Store):
             own.add(node.id)
-        elif isinstance(node, ast.arg):
+        elif arguments and isinstance(node, ast.arg):
             own.add(node.arg)
     return own
 
